@@ -1,0 +1,274 @@
+"""Material parameters: a validated object and named presets with sources.
+
+Units are SI throughout: Lame constants ``lam``, ``mu`` in Pa, damping
+``phi``, ``psi`` in Pa s, ``density`` in kg/m^3, ``toughness`` in N (the
+separation tensor has units of force, spec section 5), and the plastic
+limits ``elastic_limit`` (gamma1) and ``plastic_limit`` (gamma2) are
+dimensionless bounds on the Frobenius norm of the *doubled* strain of the
+papers' convention (spec section 6).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Mapping
+
+__all__ = [
+    "Material",
+    "PRESETS",
+    "preset",
+    "lame_from_young",
+    "elastic_limit_from_yield",
+]
+
+_FIELDS = ("lam", "mu", "phi", "psi", "density", "toughness", "elastic_limit", "plastic_limit")
+# JSON / scene spelling of each field ("lambda" is a Python keyword).
+_JSON_NAMES = {"lam": "lambda"}
+
+
+def lame_from_young(E: float, nu: float) -> tuple[float, float]:
+    """Lame constants ``(lam, mu)`` from Young's modulus and Poisson's ratio."""
+    if not (-1.0 < nu < 0.5):
+        raise ValueError(f"Poisson's ratio must lie in (-1, 0.5), got {nu}")
+    lam = E * nu / ((1 + nu) * (1 - 2 * nu))
+    mu = E / (2 * (1 + nu))
+    return lam, mu
+
+
+def elastic_limit_from_yield(sigma_y: float, E: float, nu: float) -> float:
+    """Elastic limit gamma1 for a von Mises yield stress (spec section 6).
+
+    The limit applies to the deviator of the paper's doubled strain
+    ``eps = 2E``. In uniaxial tension at yield the small-strain deviator of the
+    Green strain has Frobenius norm ``sqrt(2/3) (1 + nu) sigma_y / E``; the
+    paper's strain doubles it: ``gamma1 = 2 sqrt(2/3) (1 + nu) sigma_y / E``.
+    """
+    return 2.0 * math.sqrt(2.0 / 3.0) * (1.0 + nu) * sigma_y / E
+
+
+@dataclass(frozen=True)
+class Material:
+    """Validated material parameters (spec sections 2, 5, 6).
+
+    Parameters
+    ----------
+    lam, mu : float
+        Lame constants [Pa]; ``mu > 0``, ``lam >= 0``.
+    phi, psi : float
+        Viscous damping constants [Pa s], ``>= 0``.
+    density : float
+        Rest mass density [kg/m^3], ``> 0``.
+    toughness : float
+        Fracture threshold on the largest eigenvalue of the separation
+        tensor [N]; ``math.inf`` (JSON ``null``) means no fracture.
+    elastic_limit, plastic_limit : float
+        gamma1 and gamma2 of the ductile model (doubled-strain convention);
+        ``0, 0`` is the brittle model.
+    name : str
+        Label for output.
+    sources : dict
+        Where each number comes from (free text per field).
+
+    Raises
+    ------
+    ValueError
+        For negative, NaN or non-numeric values, naming the field.
+    """
+
+    lam: float
+    mu: float
+    phi: float = 0.0
+    psi: float = 0.0
+    density: float = 1000.0
+    toughness: float = math.inf
+    elastic_limit: float = 0.0
+    plastic_limit: float = 0.0
+    name: str = "custom"
+    sources: Mapping[str, str] = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        for f in _FIELDS:
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"material field '{_JSON_NAMES.get(f, f)}' must be a number, got {v!r}")
+            v = float(v)
+            if math.isnan(v):
+                raise ValueError(f"material field '{_JSON_NAMES.get(f, f)}' is NaN")
+            if v < 0:
+                raise ValueError(f"material field '{_JSON_NAMES.get(f, f)}' must be >= 0, got {v}")
+            if math.isinf(v) and f != "toughness":
+                raise ValueError(f"material field '{_JSON_NAMES.get(f, f)}' must be finite")
+            object.__setattr__(self, f, v)
+        if self.mu <= 0:
+            raise ValueError(f"material field 'mu' must be > 0, got {self.mu}")
+        if self.density <= 0:
+            raise ValueError(f"material field 'density' must be > 0, got {self.density}")
+
+    # ---- derived quantities -------------------------------------------------
+    @property
+    def young(self) -> float:
+        """Young's modulus ``E = mu (3 lam + 2 mu) / (lam + mu)`` [Pa]."""
+        return self.mu * (3 * self.lam + 2 * self.mu) / (self.lam + self.mu)
+
+    @property
+    def poisson(self) -> float:
+        """Poisson's ratio ``lam / (2 (lam + mu))``."""
+        return self.lam / (2 * (self.lam + self.mu))
+
+    @property
+    def wave_speed(self) -> float:
+        """Dilatational (P) wave speed ``sqrt((lam + 2 mu) / rho)`` [m/s]."""
+        return math.sqrt((self.lam + 2 * self.mu) / self.density)
+
+    @property
+    def viscous(self) -> bool:
+        """Whether the material has any viscous damping."""
+        return self.phi > 0 or self.psi > 0
+
+    @property
+    def plastic(self) -> bool:
+        """Whether the ductile model changes anything (gamma1 or gamma2 > 0)."""
+        return self.elastic_limit > 0 or self.plastic_limit > 0
+
+    # ---- conversions --------------------------------------------------------
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict with the oracle's field names (``lambda``, ...).
+
+        Infinite toughness is written as ``None`` (JSON ``null``).
+        """
+        out: dict[str, Any] = {}
+        for f in _FIELDS:
+            v = getattr(self, f)
+            out[_JSON_NAMES.get(f, f)] = None if math.isinf(v) else v
+        out["name"] = self.name
+        if self.sources:
+            out["sources"] = dict(self.sources)
+        return out
+
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any], where: str = "material") -> "Material":
+        """Build from a dict with the oracle's field names.
+
+        Missing fields take the defaults of :class:`Material` except
+        ``lambda`` and ``mu``, which are required. ``toughness: null`` means
+        infinite. Unknown keys are an error.
+        """
+        if not isinstance(d, Mapping):
+            raise ValueError(f"{where} must be an object")
+        rev = {v: k for k, v in _JSON_NAMES.items()}
+        kw: dict[str, Any] = {}
+        for k, v in d.items():
+            if k in ("name", "sources"):
+                kw[k] = v
+                continue
+            f = rev.get(k, k)
+            if f not in _FIELDS:
+                raise ValueError(f"{where}: unknown key '{k}' (allowed: {', '.join(_JSON_NAMES.get(x, x) for x in _FIELDS)})")
+            if f == "toughness" and v is None:
+                v = math.inf
+            kw[f] = v
+        for req in ("lam", "mu"):
+            if req not in kw:
+                raise ValueError(f"{where}: missing key '{_JSON_NAMES.get(req, req)}'")
+        try:
+            return cls(**kw)
+        except ValueError as e:
+            raise ValueError(f"{where}: {e}") from None
+
+    def with_(self, **changes: Any) -> "Material":
+        """Copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain dict of all fields (Python names)."""
+        return asdict(self)
+
+
+def _from_young(name: str, E: float, nu: float, rho: float, sources: dict[str, str], **kw: float) -> Material:
+    lam, mu = lame_from_young(E, nu)
+    return Material(lam=lam, mu=mu, density=rho, name=name, sources=sources, **kw)
+
+
+_GLASS_E, _GLASS_NU = 70e9, 0.22
+_AL_E, _AL_NU, _AL_YIELD = 69e9, 0.33, 275e6
+_DEMO_E, _DEMO_NU = 5.0e6, 0.3
+
+#: Named presets. Every number records where it comes from in ``sources``.
+PRESETS: dict[str, Material] = {
+    "glass": _from_young(
+        "glass", _GLASS_E, _GLASS_NU, 2500.0,
+        {
+            "young": "soda-lime glass, E about 70 GPa (spec section 9; typical handbook value)",
+            "poisson": "nu about 0.22 (spec section 9)",
+            "density": "about 2500 kg/m^3 (spec section 9)",
+            "toughness": "10140 N: the value the thesis quotes from O'Brien & Hodgins 1999 p. 9, "
+                         "which they used with much softer constants; the separation tensor is mesh "
+                         "dependent, so this is a starting point, not a physical constant",
+            "damping": "phi = psi = 0 (elastic; add damping per scene)",
+        },
+        toughness=10140.0,
+    ),
+    "gel_glass": Material(
+        lam=1.04e4, mu=1.04e4, phi=0.0, psi=6760.0, density=2588.0, toughness=10140.0,
+        name="gel_glass",
+        sources={
+            "lam, mu, phi, psi, density": "labelled 'glass' by one public implementation without a "
+                                          "source (spec section 9); E = 2.6e4 Pa makes a gel, kept for comparison",
+            "toughness": "10140, thesis quoting O'Brien & Hodgins 1999 p. 9",
+        },
+    ),
+    "demo_brittle": _from_young(
+        "demo_brittle", _DEMO_E, _DEMO_NU, 1000.0,
+        {
+            "young": "5 MPa chosen for demonstration: stiff enough that a 0.1 m body sags < 0.1% "
+                     "under gravity, soft enough for millisecond steps on 1-cm elements",
+            "poisson": "0.3, a generic solid",
+            "density": "1000 kg/m^3, chosen",
+            "psi": "20 Pa s chosen: damps the highest mesh modes without changing the fracture pattern",
+            "toughness": "chosen for the built-in scenes (N); scenes override it",
+        },
+        psi=20.0, toughness=50.0,
+    ),
+    "aluminium": _from_young(
+        "aluminium", _AL_E, _AL_NU, 2700.0,
+        {
+            "young": "69 GPa, aluminium 6061-T6 (typical handbook value)",
+            "poisson": "0.33 (handbook)",
+            "density": "2700 kg/m^3 (handbook)",
+            "elastic_limit": "from yield stress 275 MPa (6061-T6) via gamma1 = 2 sqrt(2/3)(1+nu) sigma_y/E",
+            "plastic_limit": "0.2 chosen for demonstration (about 10% Green strain of plastic flow)",
+            "toughness": "infinite: no fracture calibration is available",
+        },
+        elastic_limit=elastic_limit_from_yield(_AL_YIELD, _AL_E, _AL_NU), plastic_limit=0.2,
+    ),
+    "demo_ductile": _from_young(
+        "demo_ductile", _DEMO_E, _DEMO_NU, 1000.0,
+        {
+            "young": "5 MPa, as demo_brittle (chosen for demonstration)",
+            "poisson": "0.3, generic",
+            "density": "1000 kg/m^3, chosen",
+            "psi": "20 Pa s chosen, as demo_brittle",
+            "elastic_limit": "from a yield stress of 50 kPa (chosen) via gamma1 = 2 sqrt(2/3)(1+nu) sigma_y/E",
+            "plastic_limit": "0.5 chosen: lets a bar stretch visibly before the cap binds",
+            "toughness": "chosen for the built-in tearing scene (N)",
+        },
+        psi=20.0, toughness=80.0,
+        elastic_limit=elastic_limit_from_yield(5.0e4, _DEMO_E, _DEMO_NU), plastic_limit=0.5,
+    ),
+}
+
+
+def preset(name: str, **overrides: Any) -> Material:
+    """A named preset, optionally with some fields overridden.
+
+    Raises
+    ------
+    KeyError
+        With the list of known presets.
+    """
+    try:
+        m = PRESETS[name]
+    except KeyError:
+        raise KeyError(f"unknown material preset '{name}' (known: {', '.join(sorted(PRESETS))})") from None
+    return m.with_(**overrides) if overrides else m

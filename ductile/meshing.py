@@ -1,0 +1,198 @@
+"""gmsh front end: boxes, cylinders, spheres and ``.geo`` files to :class:`TetMesh`.
+
+Each function opens a private gmsh session, meshes with a target element
+size ``h`` (``Mesh.MeshSizeMin = 0.5 h``, ``Mesh.MeshSizeMax = h``), names the
+boundary surfaces as physical groups (they become ``TetMesh.node_sets``),
+optionally writes the mesh (``.msh`` through gmsh itself, keeping physical
+groups; any other suffix through :mod:`ductile.io`), and returns the mesh.
+gmsh output differs between gmsh versions, so tests use meshes generated
+once and committed under ``meshes/``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from pathlib import Path
+from typing import Iterator, Sequence
+
+import numpy as np
+
+from .mesh import TetMesh
+
+__all__ = ["box", "cylinder", "sphere", "from_geo"]
+
+
+@contextlib.contextmanager
+def _session(h: float | None) -> Iterator[object]:
+    import gmsh
+
+    if h is not None and not (np.isfinite(h) and h > 0):
+        raise ValueError(f"element size h must be a positive number, got {h}")
+    gmsh.initialize(readConfigFiles=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.Verbosity", 1)
+        gmsh.option.setNumber("General.NumThreads", 1)
+        gmsh.option.setNumber("Mesh.RandomSeed", 1)
+        if h is not None:
+            gmsh.option.setNumber("Mesh.MeshSizeMin", 0.5 * h)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+            gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+        gmsh.model.add("ductile")
+        yield gmsh
+    finally:
+        gmsh.finalize()
+
+
+def _extract(gmsh, output: str | os.PathLike | None) -> TetMesh:
+    """Turn the current gmsh model's tetrahedra into a TetMesh."""
+    gmsh.model.mesh.generate(3)
+    if output is not None:
+        p = Path(output)
+        if p.suffix.lower() == ".msh":
+            p.parent.mkdir(parents=True, exist_ok=True)
+            gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+            gmsh.option.setNumber("Mesh.Binary", 0)
+            gmsh.write(str(p))
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    coords = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
+    tags = np.asarray(tags, dtype=np.int64)
+    _, etags = gmsh.model.mesh.getElementsByType(4)
+    etags = np.asarray(etags, dtype=np.int64).reshape(-1, 4)
+    if etags.size == 0:
+        raise ValueError("gmsh produced no tetrahedra (is the geometry a closed volume?)")
+    lookup = np.full(tags.max() + 1, -1, dtype=np.int64)
+    lookup[tags] = np.arange(len(tags))
+    tet_idx = lookup[etags]
+    used = np.unique(tet_idx)
+    remap = np.full(len(tags), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    node_sets = {}
+    for dim, ptag in gmsh.model.getPhysicalGroups():
+        if dim == 3:
+            continue
+        name = gmsh.model.getPhysicalName(dim, ptag) or f"physical_{dim}_{ptag}"
+        ntags, _ = gmsh.model.mesh.getNodesForPhysicalGroup(dim, ptag)
+        ids = remap[lookup[np.asarray(ntags, dtype=np.int64)]]
+        node_sets[name] = np.unique(ids[ids >= 0])
+    mesh = TetMesh(coords[used], remap[tet_idx], node_sets=node_sets)
+    if output is not None and Path(output).suffix.lower() != ".msh":
+        from .io import write_mesh
+
+        write_mesh(output, mesh)
+    return mesh
+
+
+def _name_box_faces(gmsh, lo: np.ndarray, hi: np.ndarray, vol_tag: int) -> None:
+    names = {}
+    for dim, tag in gmsh.model.getBoundary([(3, vol_tag)], oriented=False):
+        c = np.asarray(gmsh.model.occ.getCenterOfMass(dim, tag))
+        for ax, a in enumerate("xyz"):
+            tol = 1e-9 * max(1.0, float(np.abs(hi - lo).max()))
+            if abs(c[ax] - lo[ax]) < tol:
+                names[f"{a}min"] = tag
+            if abs(c[ax] - hi[ax]) < tol:
+                names[f"{a}max"] = tag
+    for name, tag in names.items():
+        gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [tag]), name)
+
+
+def _body(gmsh, vol_tag: int) -> None:
+    gmsh.model.setPhysicalName(3, gmsh.model.addPhysicalGroup(3, [vol_tag]), "body")
+
+
+def box(size: Sequence[float], h: float, origin: Sequence[float] = (0.0, 0.0, 0.0),
+        output: str | os.PathLike | None = None) -> TetMesh:
+    """Mesh an axis-aligned box.
+
+    Parameters
+    ----------
+    size : (3,) sequence of float
+        Edge lengths along x, y, z [m].
+    h : float
+        Target element size [m].
+    origin : (3,) sequence of float
+        The minimum corner.
+    output : path, optional
+        Also write the mesh here (``.msh`` keeps physical groups).
+
+    Returns
+    -------
+    TetMesh
+        With node sets ``xmin, xmax, ymin, ymax, zmin, zmax``.
+
+    Examples
+    --------
+    >>> m = box((1.0, 0.2, 0.1), h=0.1)
+    >>> bool(abs(m.volumes().sum() - 0.02) < 1e-12)
+    True
+    """
+    size = np.asarray(size, dtype=float)
+    origin = np.asarray(origin, dtype=float)
+    if size.shape != (3,) or not np.all(size > 0):
+        raise ValueError(f"box size must be three positive numbers, got {size.tolist()}")
+    with _session(h) as gmsh:
+        v = gmsh.model.occ.addBox(*origin, *size)
+        gmsh.model.occ.synchronize()
+        _name_box_faces(gmsh, origin, origin + size, v)
+        _body(gmsh, v)
+        return _extract(gmsh, output)
+
+
+def cylinder(radius: float, length: float, h: float, axis: int = 0,
+             output: str | os.PathLike | None = None) -> TetMesh:
+    """Mesh a circular cylinder whose axis runs along ``axis`` from the origin.
+
+    Returns
+    -------
+    TetMesh
+        With node sets ``bottom`` (at 0), ``top`` (at ``length``) and ``side``.
+    """
+    if not (radius > 0 and length > 0):
+        raise ValueError("cylinder radius and length must be positive")
+    d = np.zeros(3)
+    d[axis] = length
+    with _session(h) as gmsh:
+        v = gmsh.model.occ.addCylinder(0, 0, 0, *d, radius)
+        gmsh.model.occ.synchronize()
+        for dim, tag in gmsh.model.getBoundary([(3, v)], oriented=False):
+            c = np.asarray(gmsh.model.occ.getCenterOfMass(dim, tag))
+            t = c[axis]
+            name = "bottom" if abs(t) < 1e-9 * length else "top" if abs(t - length) < 1e-9 * length else "side"
+            gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [tag]), name)
+        _body(gmsh, v)
+        return _extract(gmsh, output)
+
+
+def sphere(radius: float, h: float, center: Sequence[float] = (0.0, 0.0, 0.0),
+           output: str | os.PathLike | None = None) -> TetMesh:
+    """Mesh a ball. Node set ``surface`` holds its boundary nodes."""
+    if not radius > 0:
+        raise ValueError("sphere radius must be positive")
+    with _session(h) as gmsh:
+        v = gmsh.model.occ.addSphere(*center, radius)
+        gmsh.model.occ.synchronize()
+        tags = [t for _, t in gmsh.model.getBoundary([(3, v)], oriented=False)]
+        gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, tags), "surface")
+        _body(gmsh, v)
+        return _extract(gmsh, output)
+
+
+def from_geo(path: str | os.PathLike, h: float | None = None,
+             output: str | os.PathLike | None = None) -> TetMesh:
+    """Mesh a gmsh ``.geo`` (or ``.brep``/``.step``) file.
+
+    Physical surface groups become node sets. If the file defines physical
+    groups but no physical volume, all volumes are meshed anyway.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such geometry file: {path}")
+    with _session(h) as gmsh:
+        gmsh.open(str(path))
+        if gmsh.model.getPhysicalGroups() and not gmsh.model.getPhysicalGroups(3):
+            vols = [t for _, t in gmsh.model.getEntities(3)]
+            if vols:
+                gmsh.model.addPhysicalGroup(3, vols)
+        return _extract(gmsh, output)

@@ -1,0 +1,128 @@
+"""Element physics assembled from the kernels: one batched evaluation.
+
+:func:`evaluate` chains the formulas of :mod:`ductile.element` (and
+:mod:`ductile.plasticity`) for a stack of elements, computing only what is
+switched on: no strain rate without viscosity, no plastic update without
+plasticity, no tensile/compressive split without fracture. The element
+oracle, the time loop and the fracture detection all call it, so there is one
+place where the order of operations lives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import element as el
+from .material import Material
+from .plasticity import plastic_update
+
+__all__ = ["ElementState", "evaluate", "NonFiniteError", "check_finite"]
+
+
+class NonFiniteError(FloatingPointError):
+    """A NaN or infinity appeared; the message says where (element, step)."""
+
+    def __init__(self, message: str, element: int | None = None, step: int | None = None):
+        super().__init__(message)
+        self.element = element
+        self.step = step
+
+
+def check_finite(name: str, a: np.ndarray, step: int | None = None, index_name: str = "element") -> None:
+    """Raise :class:`NonFiniteError` naming the first row of ``a`` that is not finite."""
+    a = np.asarray(a)
+    if a.size and not np.isfinite(a).all():
+        bad = np.flatnonzero(~np.isfinite(a.reshape(len(a), -1)).all(axis=1))
+        where = f" at step {step}" if step is not None else ""
+        raise NonFiniteError(f"non-finite {name} in {index_name} {int(bad[0])}{where} "
+                             f"({bad.size} {index_name}s affected)", element=int(bad[0]), step=step)
+
+
+@dataclass
+class ElementState:
+    """Everything one evaluation computed, per element (``None`` when off).
+
+    Attributes
+    ----------
+    F : (m, 3, 3) deformation gradient ``P B``.
+    strain : (m, 3, 3) ``F^T F - I`` (paper convention, twice Green).
+    strain_rate : (m, 3, 3) ``F^T Fdot + Fdot^T F``, or None without viscosity.
+    plastic_strain : (m, 3, 3) updated plastic strain, or None without plasticity.
+    elastic_strain : (m, 3, 3) ``strain - plastic_strain``.
+    stress : (m, 3, 3) paper's sigma = sigma_e + sigma_v (material frame,
+        elastic part twice the second Piola-Kirchhoff stress).
+    stress_tensile, stress_compressive : (m, 3, 3) or None without split.
+    forces : (m, 4, 3) forces the element exerts on its nodes.
+    forces_tensile, forces_compressive : (m, 4, 3) or None without split.
+    """
+
+    F: np.ndarray
+    strain: np.ndarray
+    strain_rate: np.ndarray | None
+    plastic_strain: np.ndarray | None
+    elastic_strain: np.ndarray
+    stress: np.ndarray
+    stress_tensile: np.ndarray | None
+    stress_compressive: np.ndarray | None
+    forces: np.ndarray
+    forces_tensile: np.ndarray | None
+    forces_compressive: np.ndarray | None
+
+
+def evaluate(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None,
+             material: Material, plastic_strain: np.ndarray | None = None, *,
+             viscosity: bool = True, plasticity: bool = True, split: bool = False) -> ElementState:
+    """Evaluate strain, stress and nodal forces for a stack of elements.
+
+    Parameters
+    ----------
+    B : (m, 4, 3) array
+        Shape gradients (:func:`ductile.element.shape_gradients`).
+    vol : (m,) array
+        Rest volumes.
+    x, v : (m, 4, 3) arrays
+        World positions and velocities per element (``v`` may be None when
+        viscosity is off).
+    material : Material
+    plastic_strain : (m, 3, 3) array, optional
+        Plastic strain before this step (zero if None).
+    viscosity : bool
+        Compute the strain rate and viscous stress (skipped when the
+        material has ``phi = psi = 0``).
+    plasticity : bool
+        Apply the plastic update (spec section 6) before the stress.
+    split : bool
+        Compute the tensile/compressive split and its forces (fracture).
+
+    Returns
+    -------
+    ElementState
+    """
+    F = el.deformation_gradient(x, B)
+    eps = el.strain(F)
+    eps_p = None
+    if plasticity:
+        prev = np.zeros_like(eps) if plastic_strain is None else plastic_strain
+        eps_p = plastic_update(eps, prev, material.elastic_limit, material.plastic_limit)
+        eps_e = eps - eps_p
+    elif plastic_strain is not None:
+        eps_e = eps - plastic_strain
+        eps_p = plastic_strain
+    else:
+        eps_e = eps
+    sigma = el.elastic_stress(eps_e, material.lam, material.mu)
+    nu = None
+    if viscosity and material.viscous:
+        if v is None:
+            raise ValueError("viscosity needs velocities")
+        nu = el.strain_rate(F, el.deformation_gradient(v, B))
+        sigma = sigma + el.viscous_stress(nu, material.phi, material.psi)
+    f = el.nodal_forces(F, sigma, B, vol)
+    sp = sm = fp = fm = None
+    if split:
+        sp, sm = el.split_stress(sigma)
+        fp = el.nodal_forces(F, sp, B, vol)
+        fm = el.nodal_forces(F, sm, B, vol)
+    return ElementState(F, eps, nu, eps_p, eps_e, sigma, sp, sm, f, fp, fm)
