@@ -1,0 +1,540 @@
+"""Scene files: TOML descriptions of a simulation (format: ``docs/scenes.md``).
+
+:func:`load_scene` reads and validates a scene (a built-in name or a path)
+into a :class:`Scene`; :func:`build_simulation` turns it into a
+:class:`ductile.simulation.Simulation`. Unknown keys and bad values raise
+:class:`SceneError` whose message names the file, the line (found by
+scanning the TOML text; ``tomllib`` gives none) and the dotted key.
+
+Built-in scenes live in ``ductile/scenes/*.toml`` (:func:`builtin_scenes`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+from .material import PRESETS, Material, lame_from_young
+
+__all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "builtin_scenes", "build_simulation",
+           "DEFAULT_SCENE", "FIELDS"]
+
+#: The scene ``ductile run`` runs without arguments.
+DEFAULT_SCENE = "bar_pull"
+
+#: Output fields (VTU): node fields, then element fields.
+FIELDS = ("displacement", "velocity", "separation_eigenvalue",
+          "stress", "cauchy_stress", "strain", "plastic_strain", "volume")
+
+
+class SceneError(ValueError):
+    """A scene file is invalid; the message names file, line and key."""
+
+
+@dataclass
+class Scene:
+    """A validated scene.
+
+    Attributes
+    ----------
+    name : str
+    path : Path or None
+        The file it came from.
+    data : dict
+        Validated, normalised content (defaults filled in).
+    raw : dict
+        The TOML as parsed.
+    """
+
+    name: str
+    path: Path | None
+    data: dict
+    raw: dict = field(repr=False)
+    text: str = field(default="", repr=False)
+
+
+# ---- locating keys in the TOML text ----------------------------------------------
+_HDR_ARR = re.compile(r"^\[\[\s*([A-Za-z0-9_.\-]+)\s*\]\]")
+_HDR = re.compile(r"^\[\s*([A-Za-z0-9_.\-]+)\s*\]")
+_KEY = re.compile(r'^"?([A-Za-z0-9_\-]+)"?\s*=')
+
+
+def _find_line(text: str, path: tuple) -> int | None:
+    """Line number (1-based) of a key path like ``("bc", 1, "type")`` in TOML text."""
+    current: tuple = ()
+    counts: dict[str, int] = {}
+    best = None
+    for i, line in enumerate(text.splitlines(), 1):
+        s = line.strip()
+        m = _HDR_ARR.match(s)
+        if m:
+            name = m.group(1)
+            counts[name] = counts.get(name, -1) + 1
+            current = (name, counts[name])
+            if path[: len(current)] == current and len(path) == len(current):
+                return i
+            continue
+        m = _HDR.match(s)
+        if m:
+            current = tuple(m.group(1).split("."))
+            if path[: len(current)] == current:
+                if len(path) == len(current):
+                    return i
+                best = best or i
+            continue
+        m = _KEY.match(s)
+        if m and path[: len(current)] == current and len(path) > len(current) and path[len(current)] == m.group(1):
+            return i
+    return best
+
+
+def _dotted(path: tuple) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else ("." if out else "") + str(p)
+    return out
+
+
+class _Ctx:
+    def __init__(self, source: str, text: str):
+        self.source = source
+        self.text = text
+
+    def fail(self, path: tuple, msg: str) -> SceneError:
+        line = _find_line(self.text, path) if self.text else None
+        where = f"{self.source}:{line}" if line else self.source
+        return SceneError(f"{where}: '{_dotted(path)}': {msg}")
+
+
+# ---- value checks -------------------------------------------------------------------
+def _num(ctx, path, v, lo=None, hi=None, lo_open=False, integer=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ctx.fail(path, f"must be a number, got {v!r}")
+    if integer and not isinstance(v, int):
+        raise ctx.fail(path, f"must be an integer, got {v!r}")
+    if not math.isfinite(v):
+        raise ctx.fail(path, f"must be finite, got {v!r}")
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise ctx.fail(path, f"must be {'>' if lo_open else '>='} {lo}, got {v!r}")
+    if hi is not None and v > hi:
+        raise ctx.fail(path, f"must be <= {hi}, got {v!r}")
+    return v
+
+
+def _pos(ctx, path, v):
+    return float(_num(ctx, path, v, 0, lo_open=True))
+
+
+def _nonneg(ctx, path, v):
+    return float(_num(ctx, path, v, 0))
+
+
+def _bool(ctx, path, v):
+    if not isinstance(v, bool):
+        raise ctx.fail(path, f"must be true or false, got {v!r}")
+    return v
+
+
+def _str(ctx, path, v):
+    if not isinstance(v, str):
+        raise ctx.fail(path, f"must be a string, got {v!r}")
+    return v
+
+
+def _vec3(ctx, path, v):
+    if not (isinstance(v, list) and len(v) == 3):
+        raise ctx.fail(path, f"must be a list of three numbers, got {v!r}")
+    return [float(_num(ctx, path, x)) for x in v]
+
+
+def _choice(*options):
+    def check(ctx, path, v):
+        if v not in options:
+            raise ctx.fail(path, f"must be one of {', '.join(map(repr, options))}, got {v!r}")
+        return v
+    return check
+
+
+def _components(ctx, path, v):
+    if isinstance(v, str):
+        v = list(v)
+    if not (isinstance(v, list) and v and all(c in ("x", "y", "z") for c in v)):
+        raise ctx.fail(path, f"must list components among \"x\", \"y\", \"z\", got {v!r}")
+    return v
+
+
+def _table(ctx, path, v, schema: dict[str, Callable], required=()):
+    if not isinstance(v, dict):
+        raise ctx.fail(path, f"must be a table, got {v!r}")
+    out = {}
+    for k, val in v.items():
+        if k not in schema:
+            raise ctx.fail(path + (k,), f"unknown key (allowed here: {', '.join(schema)})")
+        out[k] = schema[k](ctx, path + (k,), val)
+    for k in required:
+        if k not in v:
+            raise ctx.fail(path, f"missing key '{k}'")
+    return out
+
+
+def _sub(schema, required=()):
+    return lambda ctx, path, v: _table(ctx, path, v, schema, required)
+
+
+# ---- section schemas ------------------------------------------------------------------
+_SCENE = {"name": _str, "description": _str}
+_MESH = {
+    "file": _str,
+    "box": _sub({"size": _vec3, "h": _pos, "origin": _vec3}, ("size", "h")),
+    "cylinder": _sub({"radius": _pos, "length": _pos, "h": _pos, "axis": _choice("x", "y", "z")},
+                     ("radius", "length", "h")),
+    "sphere": _sub({"radius": _pos, "h": _pos, "center": _vec3}, ("radius", "h")),
+    "geo": _sub({"file": _str, "h": _pos}, ("file",)),
+}
+_MATERIAL = {"preset": _str, "name": _str, "lambda": _nonneg, "mu": _pos, "young": _pos, "poisson": _num,
+             "phi": _nonneg, "psi": _nonneg, "density": _pos, "toughness": _nonneg,
+             "elastic_limit": _nonneg, "plastic_limit": _nonneg}
+
+
+def _gravity(ctx, path, v):
+    if isinstance(v, bool):
+        return [0.0, 0.0, -9.81] if v else None
+    return _vec3(ctx, path, v)
+
+
+_PHYSICS = {"viscosity": _bool, "plasticity": _bool, "fracture": _bool, "contact": _bool,
+            "gravity": _gravity, "damping": _nonneg}
+
+
+def _dt(ctx, path, v):
+    if v == "auto":
+        return None
+    if isinstance(v, str):
+        raise ctx.fail(path, f"must be \"auto\" or a positive number, got {v!r}")
+    return _pos(ctx, path, v)
+
+
+_TIME = {"duration": _pos, "dt": _dt, "safety": lambda c, p, v: float(_num(c, p, v, 0, 1, lo_open=True)),
+         "integrator": _choice("euler", "verlet"), "frames": lambda c, p, v: int(_num(c, p, v, 1, integer=True))}
+
+
+def _fields(ctx, path, v):
+    if not (isinstance(v, list) and all(isinstance(x, str) for x in v)):
+        raise ctx.fail(path, f"must be a list of field names, got {v!r}")
+    for x in v:
+        if x not in FIELDS:
+            raise ctx.fail(path, f"unknown field {x!r} (known: {', '.join(FIELDS)})")
+    return v
+
+
+_OUTPUT = {"fields": _fields, "vtu": _bool, "pictures": _bool}
+
+
+def _nodes(ctx, path, v):
+    sel = _table(ctx, path, v, {"group": _str,
+                                "box": _sub({"lo": _vec3, "hi": _vec3, "tol": _nonneg}, ("lo", "hi")),
+                                "plane": _sub({"point": _vec3, "normal": _vec3, "tol": _nonneg},
+                                              ("point", "normal"))})
+    if len(sel) != 1:
+        raise ctx.fail(path, "give exactly one of group, box, plane")
+    return sel
+
+
+_SINE = _sub({"axis": _choice("x", "y", "z"), "wavenumber": _num, "origin": _num}, ("wavenumber",))
+_BC_KEYS = {
+    "fixed": {"components"},
+    "velocity": {"value", "ramp_time", "components"},
+    "displacement": {"value", "ramp_time", "frequency", "components"},
+    "initial_velocity": {"value", "sine"},
+    "traction": {"value", "ramp_time"},
+}
+_BC = {"name": _str, "type": _choice(*_BC_KEYS), "nodes": _nodes, "components": _components, "value": _vec3,
+       "ramp_time": _nonneg, "frequency": _nonneg, "sine": _SINE}
+
+
+def _bc(ctx, path, v):
+    out = _table(ctx, path, v, _BC, ("type", "nodes"))
+    allowed = _BC_KEYS[out["type"]] | {"name", "type", "nodes"}
+    for k in out:
+        if k not in allowed:
+            raise ctx.fail(path + (k,), f"not allowed for type {out['type']!r} "
+                                        f"(allowed: {', '.join(sorted(allowed))})")
+    if out["type"] in ("velocity", "displacement", "traction") and "value" not in out:
+        raise ctx.fail(path, f"type {out['type']!r} needs 'value'")
+    return out
+
+
+def _path(ctx, path, v):
+    ok = isinstance(v, list) and len(v) >= 2 and all(isinstance(r, list) and len(r) == 4 for r in v)
+    if not ok:
+        raise ctx.fail(path, "must be a list of at least two [t, x, y, z] rows")
+    rows = [[float(_num(ctx, path, x)) for x in r] for r in v]
+    if any(b[0] <= a[0] for a, b in zip(rows, rows[1:])):
+        raise ctx.fail(path, "times must increase")
+    return rows
+
+
+_OBST_KEYS = {"plane": {"point", "normal"}, "sphere": {"radius", "center", "velocity", "path"}}
+_OBST = {"name": _str, "type": _choice(*_OBST_KEYS), "point": _vec3, "normal": _vec3, "radius": _pos,
+         "center": _vec3, "velocity": _vec3, "path": _path, "stiffness": _pos, "damping": _nonneg,
+         "friction": _nonneg}
+
+
+def _obstacle(ctx, path, v):
+    out = _table(ctx, path, v, _OBST, ("type",))
+    allowed = _OBST_KEYS[out["type"]] | {"name", "type", "stiffness", "damping", "friction"}
+    for k in out:
+        if k not in allowed:
+            raise ctx.fail(path + (k,), f"not allowed for type {out['type']!r} "
+                                        f"(allowed: {', '.join(sorted(allowed))})")
+    if out["type"] == "sphere" and "radius" not in out:
+        raise ctx.fail(path, "a sphere needs 'radius'")
+    if out["type"] == "sphere" and "path" in out and ("center" in out or "velocity" in out):
+        raise ctx.fail(path, "give 'path' or 'center'/'velocity', not both")
+    return out
+
+
+_FRACTURE = {"enabled": _bool, "snap": lambda c, p, v: float(_num(c, p, v, 0, 0.5)),
+             "min_quality": lambda c, p, v: float(_num(c, p, v, 0, 1)),
+             "max_events_per_step": lambda c, p, v: int(_num(c, p, v, 1, integer=True)),
+             "max_elements": lambda c, p, v: int(_num(c, p, v, 1, integer=True)),
+             "check_topology": _bool}
+
+
+def _list_of(check):
+    def f(ctx, path, v):
+        if not isinstance(v, list):
+            raise ctx.fail(path, "must be an array of tables ([[...]])")
+        return [check(ctx, path + (i,), x) for i, x in enumerate(v)]
+    return f
+
+
+_TOP = {"scene": _sub(_SCENE), "mesh": _sub(_MESH), "material": _sub(_MATERIAL), "physics": _sub(_PHYSICS),
+        "time": _sub(_TIME), "output": _sub(_OUTPUT), "bc": _list_of(_bc), "obstacle": _list_of(_obstacle),
+        "fracture": _sub(_FRACTURE)}
+
+_DEFAULTS = {
+    "physics": {"contact": True, "gravity": None, "damping": 0.0},
+    "time": {"duration": 0.1, "dt": None, "safety": 0.5, "integrator": "euler", "frames": 10},
+    "output": {"fields": list(FIELDS), "vtu": True, "pictures": True},
+    "fracture": {"enabled": False},
+}
+
+
+def parse_scene(text: str, source: str = "<scene>", base: Path | None = None) -> Scene:
+    """Parse and validate scene TOML text.
+
+    Parameters
+    ----------
+    text : str
+    source : str
+        Name used in error messages (the file path).
+    base : Path, optional
+        Folder that relative mesh paths are resolved against.
+
+    Raises
+    ------
+    SceneError
+    """
+    ctx = _Ctx(source, text)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{source}: not valid TOML: {e}") from None
+    data = _table(ctx, (), raw, _TOP, ("mesh", "material"))
+    mesh = data["mesh"]
+    if len(mesh) != 1:
+        raise ctx.fail(("mesh",), "give exactly one of file, box, cylinder, sphere, geo")
+    mat = data["material"]
+    if "preset" in mat and mat["preset"] not in PRESETS:
+        raise ctx.fail(("material", "preset"), f"unknown preset (known: {', '.join(sorted(PRESETS))})")
+    if ("young" in mat or "poisson" in mat) and ("lambda" in mat or "mu" in mat):
+        raise ctx.fail(("material",), "give young/poisson or lambda/mu, not both")
+    if ("young" in mat) != ("poisson" in mat):
+        raise ctx.fail(("material",), "young and poisson go together")
+    if "preset" not in mat and not ({"lambda", "mu"} <= set(mat) or "young" in mat):
+        raise ctx.fail(("material",), "needs a preset, lambda and mu, or young and poisson")
+    try:
+        data["material_object"] = _material(mat)
+    except ValueError as e:
+        raise ctx.fail(("material",), str(e)) from None
+    for sec, d in _DEFAULTS.items():
+        data[sec] = {**d, **data.get(sec, {})}
+    ph, fr = data["physics"], data["fracture"]
+    if "fracture" in ph:
+        if "enabled" in raw.get("fracture", {}) and raw["fracture"]["enabled"] != ph["fracture"]:
+            raise ctx.fail(("physics", "fracture"), "disagrees with fracture.enabled")
+        fr["enabled"] = ph["fracture"]
+    ph["fracture"] = fr["enabled"]
+    data.setdefault("bc", [])
+    data.setdefault("obstacle", [])
+    data.setdefault("scene", {})
+    name = data["scene"].get("name") or (Path(source).stem if source != "<scene>" else "scene")
+    data["scene"]["name"] = name
+    data["base"] = str(base) if base is not None else None
+    return Scene(name, Path(source) if source != "<scene>" else None, data, raw, text)
+
+
+def _material(mat: dict) -> Material:
+    kw = {k: v for k, v in mat.items() if k not in ("preset", "young", "poisson", "name")}
+    if "lambda" in kw:
+        kw["lam"] = kw.pop("lambda")
+    if "young" in mat:
+        kw["lam"], kw["mu"] = lame_from_young(mat["young"], mat["poisson"])
+    if "preset" in mat:
+        m = PRESETS[mat["preset"]]
+        m = m.with_(**kw) if kw else m
+        if kw:
+            m = m.with_(name=mat.get("name", f"{m.name}*"))
+    else:
+        m = Material(**kw, name=mat.get("name", "custom"))
+    if "name" in mat:
+        m = m.with_(name=mat["name"])
+    return m
+
+
+def _scene_dir():
+    return resources.files("ductile") / "scenes"
+
+
+def builtin_scenes() -> dict[str, str]:
+    """Built-in scene names and their one-line descriptions."""
+    out = {}
+    for f in sorted(_scene_dir().iterdir(), key=lambda p: p.name):
+        if f.name.endswith(".toml"):
+            try:
+                raw = tomllib.loads(f.read_text())
+                out[f.name[:-5]] = raw.get("scene", {}).get("description", "").strip().splitlines()[0:1]
+                out[f.name[:-5]] = out[f.name[:-5]][0] if out[f.name[:-5]] else ""
+            except tomllib.TOMLDecodeError:
+                out[f.name[:-5]] = "(invalid TOML)"
+    return out
+
+
+def load_scene(scene: str | os.PathLike) -> Scene:
+    """Load a scene: a built-in name (see :func:`builtin_scenes`) or a ``.toml`` path.
+
+    Raises
+    ------
+    SceneError, FileNotFoundError
+    """
+    s = str(scene)
+    p = Path(s)
+    if p.suffix == ".toml" or os.sep in s or p.is_file():
+        if not p.is_file():
+            raise FileNotFoundError(f"no such scene file: {p}")
+        return parse_scene(p.read_text(), str(p), p.parent)
+    f = _scene_dir() / f"{s}.toml"
+    if not f.is_file():
+        raise SceneError(f"unknown scene '{s}' (built-in: {', '.join(builtin_scenes())}; or give a .toml path)")
+    sc = parse_scene(f.read_text(), f"{s}.toml (built-in)", None)
+    sc.path = Path(str(f))
+    return sc
+
+
+def _load_mesh(mesh: dict, base: str | None):
+    from . import meshing
+    from .io import read_mesh
+
+    def resolve(f: str) -> Path:
+        p = Path(f)
+        if not p.is_absolute() and base is not None:
+            p = Path(base) / p
+        return p
+
+    if "file" in mesh:
+        return read_mesh(resolve(mesh["file"]))
+    if "box" in mesh:
+        b = mesh["box"]
+        return meshing.box(b["size"], b["h"], b.get("origin", (0.0, 0.0, 0.0)))
+    if "cylinder" in mesh:
+        c = mesh["cylinder"]
+        return meshing.cylinder(c["radius"], c["length"], c["h"], axis="xyz".index(c.get("axis", "x")))
+    if "sphere" in mesh:
+        s = mesh["sphere"]
+        return meshing.sphere(s["radius"], s["h"], s.get("center", (0.0, 0.0, 0.0)))
+    g = mesh["geo"]
+    return meshing.from_geo(resolve(g["file"]), g.get("h"))
+
+
+def _selection(nodes: dict):
+    from .loads import Box, Group, PlaneSide
+
+    if "group" in nodes:
+        return Group(nodes["group"])
+    if "box" in nodes:
+        b = nodes["box"]
+        return Box(b["lo"], b["hi"], b.get("tol", 1e-9))
+    p = nodes["plane"]
+    return PlaneSide(p["point"], p["normal"], p.get("tol", 1e-9))
+
+
+def build_simulation(scene: Scene, mesh=None, **overrides: Any):
+    """Build the :class:`~ductile.simulation.Simulation` a scene describes.
+
+    Parameters
+    ----------
+    scene : Scene
+    mesh : TetMesh, optional
+        Use this mesh instead of the scene's (e.g. a refinement study).
+    **overrides
+        Constructor arguments of :class:`Simulation` that replace the scene's.
+    """
+    from . import loads
+    from .contact import HalfSpace, Sphere
+    from .simulation import Simulation
+
+    d = scene.data
+    mesh = _load_mesh(d["mesh"], d["base"]) if mesh is None else mesh
+    conds = []
+    for i, b in enumerate(d["bc"]):
+        sel = _selection(b["nodes"])
+        name = b.get("name", "")
+        kind = b["type"]
+        try:
+            if kind == "fixed":
+                conds.append(loads.Fixed(sel, name, components=b.get("components")))
+            elif kind == "velocity":
+                conds.append(loads.PrescribedVelocity(sel, name, value=b["value"], ramp_time=b.get("ramp_time", 0.0),
+                                                      components=b.get("components")))
+            elif kind == "displacement":
+                conds.append(loads.PrescribedDisplacement(sel, name, value=b["value"],
+                                                          ramp_time=b.get("ramp_time", 0.0),
+                                                          frequency=b.get("frequency", 0.0),
+                                                          components=b.get("components")))
+            elif kind == "initial_velocity":
+                conds.append(loads.InitialVelocity(sel, name, value=b.get("value", [0.0, 0.0, 0.0]),
+                                                   sine=b.get("sine")))
+            else:
+                conds.append(loads.Traction(sel, name, value=b["value"], ramp_time=b.get("ramp_time", 0.0)))
+        except ValueError as e:
+            raise _Ctx(str(scene.path or scene.name), scene.text).fail(("bc", i), str(e)) from None
+    obstacles = []
+    for i, o in enumerate(d["obstacle"]):
+        law = {k: o[k] for k in ("stiffness", "damping", "friction") if k in o}
+        if o["type"] == "plane":
+            obstacles.append(HalfSpace(o.get("point", [0.0, 0.0, 0.0]), o.get("normal", [0.0, 0.0, 1.0]),
+                                       name=o.get("name", f"plane{i}"), **law))
+        else:
+            obstacles.append(Sphere(o["radius"], o.get("center", [0.0, 0.0, 0.0]), o.get("velocity", [0.0, 0.0, 0.0]),
+                                    o.get("path"), name=o.get("name", f"sphere{i}"), **law))
+    ph, tm = d["physics"], d["time"]
+    fr = d["fracture"]
+    kw = dict(conditions=conds, obstacles=obstacles, gravity=ph["gravity"], damping=ph["damping"],
+              viscosity=ph.get("viscosity"), plasticity=ph.get("plasticity"), contact=ph["contact"],
+              fracture=fr if fr.get("enabled") else None, integrator=tm["integrator"], dt=tm["dt"],
+              safety=tm["safety"], duration=tm["duration"], frames=tm["frames"], name=scene.name,
+              scene={"name": scene.name, "source": str(scene.path) if scene.path else None, "content": scene.raw})
+    kw.update(overrides)
+    try:
+        sim = Simulation(mesh, d["material_object"], **kw)
+    except KeyError as e:  # unknown node-set group
+        raise SceneError(f"{scene.path or scene.name}: {e.args[0] if e.args else e}") from None
+    sim.output = d["output"]
+    return sim
