@@ -1,15 +1,18 @@
 """Penalty contact of the body's boundary nodes with rigid obstacles.
 
 Obstacles: a half-space (:class:`HalfSpace`, a ground plane) and a rigid
-sphere moving on a prescribed path (:class:`Sphere`, an impactor). Each
-boundary node carries its lumped *reference* boundary area ``A_i`` (a third
-of each boundary triangle it belongs to). A node that penetrates an obstacle
+sphere moving on a prescribed path (:class:`Sphere`, an impactor). A boundary node that penetrates an obstacle
 by depth ``d > 0`` feels the normal force
 
     f_n = A_i (k d + c d_dot)        (k [Pa/m], c [Pa s/m])
 
 along the obstacle's outward normal, with ``d_dot`` the penetration rate
-relative to the obstacle. This is the linear spring-dashpot (Kelvin-Voigt)
+relative to the obstacle. ``A_i`` is the node's share of the boundary area
+*facing* the obstacle: with ``a_i`` the sum over the boundary triangles at
+the node of a third of their outward area vector (current configuration),
+``A_i = max(0, -a_i . n)``. A node on the bottom edge of a block resting on
+the ground so counts its bottom faces only, not the vertical side faces.
+This is the linear spring-dashpot (Kelvin-Voigt)
 contact law: the dashpot acts for as long as the node penetrates, also while
 it leaves (no clamping of f_n at zero), which is the model whose
 coefficient of restitution is ``e = exp(-pi zeta / sqrt(1 - zeta^2))`` with
@@ -30,7 +33,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["HalfSpace", "Sphere", "contact_forces", "contact_time_step"]
+__all__ = ["HalfSpace", "Sphere", "area_vectors", "contact_forces", "contact_time_step"]
 
 
 def _vec(value, what: str) -> np.ndarray:
@@ -170,6 +173,14 @@ class Sphere:
 Obstacle = HalfSpace | Sphere
 
 
+def area_vectors(x: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Per-node outward area vectors ``(n, 3)``: a third of each boundary triangle's ``A n``."""
+    a = np.cross(x[faces[:, 1]] - x[faces[:, 0]], x[faces[:, 2]] - x[faces[:, 0]]) / 6.0
+    idx = faces.ravel()
+    n = len(x)
+    return np.stack([np.bincount(idx, weights=np.repeat(a[:, j], 3), minlength=n) for j in range(3)], axis=1)
+
+
 def contact_forces(obstacles: Sequence[Obstacle], x: np.ndarray, v: np.ndarray, area: np.ndarray,
                    mass: np.ndarray, t: float, dt: float) -> tuple[np.ndarray, list[np.ndarray], float]:
     """Penalty forces of all obstacles on the nodes.
@@ -179,8 +190,9 @@ def contact_forces(obstacles: Sequence[Obstacle], x: np.ndarray, v: np.ndarray, 
     obstacles : sequence of HalfSpace or Sphere
     x, v : (n, 3) arrays
         Node positions and velocities.
-    area : (n,) array
-        Lumped reference boundary area per node (zero for interior nodes).
+    area : (n, 3) array
+        Outward boundary area vector per node (:func:`area_vectors`; zero
+        for interior nodes).
     mass : (n,) array
         Lumped masses (for the friction stick cap).
     t, dt : float
@@ -197,7 +209,7 @@ def contact_forces(obstacles: Sequence[Obstacle], x: np.ndarray, v: np.ndarray, 
     f = np.zeros_like(x)
     per = []
     max_depth = 0.0
-    on = np.flatnonzero(area > 0)
+    on = np.flatnonzero(np.any(area != 0, axis=1))
     xs, vs = x[on], v[on]
     for ob in obstacles:
         d, n, vo = ob.probe(xs, t)
@@ -208,7 +220,7 @@ def contact_forces(obstacles: Sequence[Obstacle], x: np.ndarray, v: np.ndarray, 
         idx = on[hit]
         d, n, vrel = d[hit], n[hit], vs[hit] - vo[hit]
         max_depth = max(max_depth, float(d.max()))
-        a = area[idx]
+        a = np.maximum(0.0, -np.einsum("ij,ij->i", area[idx], n))
         vn = np.einsum("ij,ij->i", vrel, n)
         fn = a * (ob.stiffness * d - ob.damping * vn)  # d_dot = -vn
         fi = fn[:, None] * n
@@ -232,6 +244,7 @@ def contact_time_step(obstacles: Sequence[Obstacle], area: np.ndarray, mass: np.
     ``2 / omega (sqrt(1 + zeta^2) - zeta)``. Returns ``inf`` without
     obstacles. The caller applies the safety factor.
     """
+    area = np.linalg.norm(area, axis=1) if np.ndim(area) == 2 else np.asarray(area)
     on = area > 0
     if not obstacles or not on.any():
         return np.inf

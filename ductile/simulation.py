@@ -46,12 +46,12 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import element as el
-from .contact import HalfSpace, Sphere, contact_forces, contact_time_step
+from .contact import HalfSpace, Sphere, area_vectors, contact_forces, contact_time_step
 from .integrate import DEFAULT_SAFETY, INTEGRATORS, drift, kick, stable_time_step
 from .loads import (BodyForce, Condition, Fixed, Gravity, InitialVelocity, PrescribedDisplacement,
-                    PrescribedVelocity, Traction, boundary_node_areas)
+                    PrescribedVelocity, Traction)
 from .material import Material
-from .mesh import TetMesh
+from .mesh import TetMesh, boundary_faces
 from .physics import ElementState, NonFiniteError, evaluate
 from .state import State
 
@@ -85,13 +85,25 @@ class StepTooLargeWarning(UserWarning):
 
 @dataclass
 class _Forces:
-    total: np.ndarray
-    external: np.ndarray
-    contact: np.ndarray
+    total: np.ndarray | None
+    external: np.ndarray | None
+    contact: np.ndarray | None
     per_obstacle: list
     es: ElementState
-    elastic_energy: float
+    vol: np.ndarray
+    material: Material
     viscous_power: float
+    _w: float | None = None
+
+    @property
+    def elastic_energy(self) -> float:
+        """Elastic energy of the evaluated configuration (computed on first use)."""
+        if self._w is None:
+            eps, m = self.es.elastic_strain, self.material
+            tr = np.trace(eps, axis1=1, axis2=2)
+            dens = m.lam / 8.0 * tr**2 + m.mu / 4.0 * (eps * eps).sum(axis=(1, 2))
+            self._w = float(self.vol @ dens)
+        return self._w
 
 
 class Simulation:
@@ -213,7 +225,11 @@ class Simulation:
             bad = np.flatnonzero(s.mass <= 0)
             raise SimulationError(f"node {int(bad[0])} has no mass ({bad.size} nodes)", None, s.step, s.t)
         self.inv_mass = 1.0 / s.mass
-        self.area = boundary_node_areas(s) if self.contact else None
+        if self.contact:
+            self._bfaces = boundary_faces(s.tets)
+            self.area = area_vectors(s.x, self._bfaces)
+        else:
+            self.area = None
         for c in self.kinematic:
             c.nodes(s)
         self._constraint_arrays()
@@ -272,7 +288,7 @@ class Simulation:
                                       f"{int(bad.sum())} elements affected): the time step "
                                       f"{self.dt:.3g} s is probably unstable (bound {self.stable_dt:.3g} s)",
                                       e, s.step, t)
-        J = np.linalg.det(es.F)
+        J = _det3(es.F)
         if np.any(J <= 0):
             e = int(np.argmin(J))
             raise SimulationError(f"element {e} inverted (det F = {J[e]:.3g}) at step {s.step} (t = {t:.6g} s; "
@@ -306,6 +322,7 @@ class Simulation:
         for ld in self.loads:
             fext += ld.force(s, t)
         if self.contact:
+            self.area = area_vectors(s.x, self._bfaces)
             fc, per, depth = contact_forces(self.obstacles, s.x, s.v, self.area, s.mass, t, self.dt)
             self.max_penetration = depth
         else:
@@ -314,12 +331,12 @@ class Simulation:
         if not np.isfinite(total).all():
             n = int(np.flatnonzero(~np.isfinite(total).all(axis=1))[0])
             raise SimulationError(f"non-finite force on node {n} at step {s.step} (t = {t:.6g} s)", None, s.step, t)
-        W = float(el.elastic_energy(es.elastic_strain, s.vol, self.material.lam, self.material.mu).sum())
         P = 0.0
-        if es.strain_rate is not None:
-            sv = el.viscous_stress(es.strain_rate, self.material.phi, self.material.psi)
-            P = float(np.einsum("e,eab,eab->", s.vol, sv, es.strain_rate)) / 4.0
-        return _Forces(total, fext, fc, per, es, W, P)
+        if es.strain_rate is not None:  # dissipation rate (vol/4) sigma_v : nu
+            nu, m = es.strain_rate, self.material
+            trn = np.trace(nu, axis1=1, axis2=2)
+            P = float(s.vol @ (m.phi * trn**2 + 2 * m.psi * (nu * nu).sum(axis=(1, 2)))) / 4.0
+        return _Forces(total, fext, fc, per, es, s.vol, self.material, P)
 
     # ---- stepping -----------------------------------------------------------------------
     def _apply_velocity_constraints(self, v: np.ndarray, t_vel: float) -> None:
@@ -354,8 +371,7 @@ class Simulation:
 
     def _forces_no_side_effects(self) -> _Forces:
         es = self.evaluate(plastic_update=False, split=False)
-        W = float(el.elastic_energy(es.elastic_strain, self.state.vol, self.material.lam, self.material.mu).sum())
-        return _Forces(None, None, None, [], es, W, 0.0)
+        return _Forces(None, None, None, [], es, self.state.vol, self.material, 0.0)
 
     def step(self, n: int = 1, dt: float | None = None, record_every: int = 0) -> None:
         """Advance ``n`` steps (of ``dt``, default the current step)."""
@@ -536,3 +552,10 @@ def _comp(c: Condition) -> np.ndarray:
     from .loads import components_mask
 
     return components_mask(getattr(c, "components", None))
+
+
+def _det3(F: np.ndarray) -> np.ndarray:
+    """Determinants of a stack of 3x3 matrices by cofactors (faster than LAPACK for tiny blocks)."""
+    return (F[:, 0, 0] * (F[:, 1, 1] * F[:, 2, 2] - F[:, 1, 2] * F[:, 2, 1])
+            - F[:, 0, 1] * (F[:, 1, 0] * F[:, 2, 2] - F[:, 1, 2] * F[:, 2, 0])
+            + F[:, 0, 2] * (F[:, 1, 0] * F[:, 2, 1] - F[:, 1, 1] * F[:, 2, 0]))
