@@ -173,7 +173,7 @@ class RunDirectory:
 
         if self.vtu and self.files:
             write_pvd(self.path / "run.pvd", self.files, self.times[: len(self.files)])
-        sim.state.save(self.path / "state.npz")
+        sim.save(self.path / "state.npz")
         hist = sim.energy_arrays() if sim.history else None
         if hist is not None:
             keys = list(hist)

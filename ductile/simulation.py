@@ -196,7 +196,8 @@ class Simulation:
                 from . import fracture as _fracture
             except ImportError:
                 raise ValueError("fracture is not available in this build (ductile.fracture is missing)") from None
-            self.model = _fracture.FractureModel(self.state, material, self.fracture_params)
+            params = {k: v for k, v in self.fracture_params.items() if k != "enabled"}
+            self.model = _fracture.FractureModel(self.state, material, params)
         self.wall_time = 0.0
         self.max_penetration = 0.0
         self._refresh()
@@ -307,15 +308,15 @@ class Simulation:
             s.plastic_strain = es.plastic_strain
         if fracture and self.model is not None:
             ke0 = s.kinetic_energy()
+            key = (s.n_nodes, s.n_elements)
             events = self.model.step(s, es, step=s.step, t=t) or []
-            if events:
+            self.events.extend(dict(ev) for ev in events)
+            if (s.n_nodes, s.n_elements) != key:
                 self._acc["fracture_kinetic_change"] += s.kinetic_energy() - ke0
-                for ev in events:
-                    self.events.append(dict(ev))
                 self._cached = None
                 self._refresh("fracture")
                 self._call("fracture", {"step": s.step, "t": t, "events": events})
-                es = self.evaluate(plastic_update=False)
+                es = self.evaluate(plastic_update=False)  # forces on the split mesh (eps_p already updated)
                 self._check(es, t)
         fint = el.scatter(es.forces, s.tets, s.n_nodes)
         fext = np.zeros_like(fint)
@@ -522,6 +523,41 @@ class Simulation:
             self.wall_time += time.perf_counter() - wall0
             if bar is not None:
                 bar.close()
+        return self
+
+    # ---- saving and continuing ---------------------------------------------------------------
+    def save(self, path) -> None:
+        """Write the state and the energy bookkeeping to ``.npz`` (``state.npz`` of a run)."""
+        extra = {f"energy:{k}": np.float64(v) for k, v in self._acc.items()}
+        extra["energy:E0"] = np.float64(self._E0)
+        for ob in self.obstacles:
+            extra[f"impulse:{ob.name}"] = np.asarray(ob.impulse, dtype=float)
+        self.state.save(path, **extra)
+
+    def restore(self, path) -> "Simulation":
+        """Continue from a saved ``state.npz`` of the same scene (state, time, energies, impulses)."""
+        from .state import load_state
+
+        st = load_state(path)
+        missing = [c._mask_name for c in self.conditions if c._mask_name not in st.mask_names]
+        if missing:
+            raise ValueError(f"{path}: saved state lacks the node sets {missing} of this simulation")
+        if self.model is not None and (st.n_nodes, st.n_elements) != (self.state.n_nodes, self.state.n_elements):
+            raise ValueError("continuing a fractured state needs the fracture model's topology: not supported")
+        self.state = st
+        for c in self.conditions:
+            c._cache_n = -1
+        ex = getattr(st, "extra", {})
+        for k in self._acc:
+            if f"energy:{k}" in ex:
+                self._acc[k] = float(ex[f"energy:{k}"])
+        if "energy:E0" in ex:
+            self._E0 = float(ex["energy:E0"])
+        for ob in self.obstacles:
+            if f"impulse:{ob.name}" in ex:
+                ob.impulse = np.asarray(ex[f"impulse:{ob.name}"], dtype=float)
+        self._cached = None
+        self._refresh("restore")
         return self
 
     # ---- convenience -------------------------------------------------------------------------
