@@ -201,6 +201,7 @@ class Simulation:
         self.wall_time = 0.0
         self.max_penetration = 0.0
         self._refresh()
+        self.h = self.dt
         f = self._forces_no_side_effects()
         self._check(f.es, self.state.t)
         self._E0 = self.state.kinetic_energy() + f.elastic_energy
@@ -287,14 +288,14 @@ class Simulation:
                 e = int(np.flatnonzero(bad)[0])
                 raise SimulationError(f"non-finite {name} in element {e} at step {s.step} (t = {t:.6g} s; "
                                       f"{int(bad.sum())} elements affected): the time step "
-                                      f"{self.dt:.3g} s is probably unstable (bound {self.stable_dt:.3g} s)",
+                                      f"{self.h:.3g} s is probably unstable (bound {self.stable_dt:.3g} s)",
                                       e, s.step, t)
         J = _det3(es.F)
         if np.any(J <= 0):
             e = int(np.argmin(J))
             raise SimulationError(f"element {e} inverted (det F = {J[e]:.3g}) at step {s.step} (t = {t:.6g} s; "
                                   f"{int((J <= 0).sum())} elements inverted): St. Venant-Kirchhoff cannot "
-                                  f"continue; time step {self.dt:.3g} s, bound {self.stable_dt:.3g} s", e, s.step, t)
+                                  f"continue; time step {self.h:.3g} s, bound {self.stable_dt:.3g} s", e, s.step, t)
 
     def _forces(self, t: float, fracture: bool = False) -> _Forces:
         s = self.state
@@ -381,6 +382,7 @@ class Simulation:
                            self.state.step % record_every == 0)
 
     def _one_step(self, dt: float, record: bool = False) -> None:
+        self.h = dt
         s = self.state
         t = s.t
         x0, v0 = s.x.copy(), s.v.copy()
