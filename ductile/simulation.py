@@ -440,14 +440,21 @@ class Simulation:
         dx = x - x0
         acc = self._acc
         acc["external_work"] += float(np.einsum("ij,ij->", fext, dx))
-        if self.contact:
-            acc["contact_work"] += float(np.einsum("ij,ij->", fc, dx))
+        if self.contact:  # mean velocity, as for constraints: stiff penalty impulses
+            acc["contact_work"] += 0.5 * dt * float(np.einsum("ij,ij->", fc, v0 + v))
         if self.kinematic:
+            # Reaction = the force the constraint added, over the step. Its work
+            # uses the mean velocity (v0 + v)/2: exact for the kinetic energy
+            # an impulsive velocity jump (start/end of a ramp) gives a node;
+            # x - x0 would count such a jump twice.
             m = self._cmask
             reaction = s.mass[:, None] * (v - v0) / dt - f_used
-            acc["constraint_work"] += float(np.sum(reaction[m] * dx[m]))
+            acc["constraint_work"] += 0.5 * dt * float(np.sum(reaction[m] * (v0[m] + v[m])))
         if alpha:
-            acc["damping_dissipation"] += alpha * dt * float(np.sum(s.mass * np.einsum("ij,ij->i", v, v)))
+            # only free components: at driven ones the damping force is part of
+            # the reaction, whose work constraint_work already counts
+            vf = np.where(self._cmask, 0.0, v) if self.kinematic else v
+            acc["damping_dissipation"] += alpha * dt * float(np.sum(s.mass[:, None] * vf * vf))
         acc["viscous_dissipation"] += dt * f.viscous_power
         s.x, s.v = x, v
         s.t = t + dt

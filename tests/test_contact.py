@@ -73,6 +73,14 @@ def test_restitution_of_a_stiff_block_matches_the_spring_dashpot_closed_form(cub
     assert sim.max_penetration == 0.0  # it has left the ground
     e_closed = math.exp(-math.pi * zeta / math.sqrt(1 - zeta**2))
     assert -v_out / v_in == pytest.approx(e_closed, rel=0.01)
+    # energy bookkeeping: the contact work (dashpot losses) closes the balance;
+    # counted with mean velocities it is exact for the kinetic energy, leaving
+    # the O(dt^2) elastic quadrature: tolerance 1e-3 of the impact energy
+    e = sim.energy()
+    assert abs(e["balance"]) < 1e-3 * 0.5 * M * v_in**2
+    # the dashpot takes (1 - e^2) of the impact energy; 1% on e is ~2.3% on
+    # 1 - e^2 at e = 0.73: tolerance 3%
+    assert -e["contact_work"] == pytest.approx(0.5 * M * v_in**2 * (1 - e_closed**2), rel=0.03)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "verlet"])
