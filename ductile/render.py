@@ -73,7 +73,8 @@ def surface_triangles(tets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def render_surface(x: np.ndarray, tets: np.ndarray, path: str | os.PathLike, scalar: np.ndarray | None = None,
                    scalar_label: str = "", title: str = "", fragments: np.ndarray | None = None,
-                   bounds: Sequence[np.ndarray] | None = None, spheres: Sequence[tuple] = ()) -> Path:
+                   bounds: Sequence[np.ndarray] | None = None, spheres: Sequence[tuple] = (),
+                   planes: Sequence[tuple] = ()) -> Path:
     """Render the body's surface, shaded, to a PNG.
 
     Parameters
@@ -91,6 +92,8 @@ def render_surface(x: np.ndarray, tets: np.ndarray, path: str | os.PathLike, sca
         Fixed axis limits (so that several pictures share a view).
     spheres : sequence of (center, radius)
         Rigid spheres to draw as wireframes.
+    planes : sequence of (point, normal)
+        Ground planes to draw as translucent squares under the body.
     """
     plt = _plt()
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -121,6 +124,16 @@ def render_surface(x: np.ndarray, tets: np.ndarray, path: str | os.PathLike, sca
         base = np.tile([0.55, 0.7, 0.9], (len(tri), 1))
     colors = np.clip(base * shade[:, None], 0, 1)
     ax.add_collection3d(Poly3DCollection(P, facecolors=colors, edgecolors=(0, 0, 0, 0.15), linewidths=0.2))
+    for p0, nv in planes:
+        nv = np.asarray(nv, float) / np.linalg.norm(nv)
+        t1 = np.cross(nv, [1.0, 0, 0] if abs(nv[0]) < 0.9 else [0, 1.0, 0])
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(nv, t1)
+        c = x.mean(axis=0)
+        c = c - ((c - np.asarray(p0, float)) @ nv) * nv
+        r = 0.7 * float((x.max(axis=0) - x.min(axis=0)).max())
+        quad = [c + r * (a * t1 + b * t2) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        ax.add_collection3d(Poly3DCollection([quad], facecolors=(0.5, 0.5, 0.5, 0.25), edgecolors="0.5"))
     for c, r in spheres:
         u, v = np.mgrid[0:2 * np.pi:24j, 0:np.pi:12j]
         ax.plot_wireframe(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v),

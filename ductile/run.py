@@ -150,6 +150,9 @@ class RunDirectory:
         self.times.append(s.t)
         if k == 0 and self.pictures:
             lo, hi = s.x.min(axis=0), s.x.max(axis=0)
+            for ob in sim.obstacles:  # keep the ground plane in view
+                if hasattr(ob, "normal"):
+                    lo = np.minimum(lo, np.asarray(ob.point, float))
             pad = 0.1 * (hi - lo)
             self._bounds = (lo - pad, hi + pad)
             self._picture(sim, "first_frame.png")
@@ -160,12 +163,18 @@ class RunDirectory:
         es = sim.evaluate(plastic_update=False, split=False)
         vm = _von_mises(el.cauchy_stress(es.F, es.stress))
         spheres = [(ob.position(sim.state.t), ob.radius) for ob in sim.obstacles if hasattr(ob, "radius")]
+        planes = [(ob.point, ob.normal) for ob in sim.obstacles if hasattr(ob, "normal")]
         s = sim.state
         lo = np.minimum(self._bounds[0], s.x.min(axis=0)) if self._bounds else None
         hi = np.maximum(self._bounds[1], s.x.max(axis=0)) if self._bounds else None
+        frag = None
+        if sim.model is not None and hasattr(sim.model, "fragments"):
+            fr = sim.model.fragments(s)
+            if fr["count"] > 1:
+                frag = fr["id"]
+        title = f"{sim.name}  t = {s.t:.4g} s" + (f"  ({int(frag.max()) + 1} fragments)" if frag is not None else "")
         render_surface(s.x, s.tets, self.path / name, scalar=vm, scalar_label="von Mises (Cauchy) stress [Pa]",
-                       title=f"{sim.name}  t = {s.t:.4g} s", bounds=None if lo is None else (lo, hi),
-                       spheres=spheres)
+                       title=title, bounds=None if lo is None else (lo, hi), spheres=spheres, planes=planes, fragments=frag)
 
     def finish(self, sim, status: str = "ok", error: str | None = None) -> dict:
         """Write the ``.pvd``, ``state.npz``, ``summary.json``, energy files and pictures."""

@@ -56,7 +56,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{sc.name}: {summary['steps']} steps of {summary['dt']:.3g} s ({sim.bounds['limiting']} bound), "
               f"t = {summary['simulated_time']:.4g} s, wall {summary['wall_time']:.1f} s "
               f"({summary['steps_per_second']:.0f} steps/s), {sim.state.n_elements} elements, "
-              f"{len(summary['events'])} fracture events")
+              f"{sum(1 for e in summary['events'] if e.get('status') == 'split')} fracture events")
         print(f"energy [J]: kinetic {e1['kinetic']:.4g}, elastic {e1['elastic']:.4g}, "
               f"balance {e1['balance']:.3g} (initial total {e0['kinetic'] + e0['elastic']:.4g})")
         print(f"wrote {out}/ (run.pvd, {summary['frames']} VTU frames, state.npz, summary.json, energy.png, "
