@@ -21,6 +21,12 @@ def cube():
     return meshing.box((H, H, H), 0.05, origin=(-H / 2, -H / 2, 0.0))
 
 
+@pytest.fixture(scope="module")
+def coarse_cube():
+    """The same cube with h = 0.1 (about 100 tetrahedra, 3x larger heights: 13x cheaper runs)."""
+    return meshing.box((H, H, H), 0.1, origin=(-H / 2, -H / 2, 0.0))
+
+
 def test_area_vectors_of_a_closed_surface_sum_to_zero_and_project_to_the_faces(cube):
     # Divergence theorem: the outward area vectors of a closed surface sum to
     # zero; the bottom nodes' -z projections sum to the bottom area H^2.
@@ -31,28 +37,28 @@ def test_area_vectors_of_a_closed_surface_sum_to_zero_and_project_to_the_faces(c
     assert -a[bottom, 2].sum() == pytest.approx(H**2, rel=1e-14)
 
 
-def test_block_comes_to_rest_with_the_static_penetration(cube):
+def test_block_comes_to_rest_with_the_static_penetration(coarse_cube):
     # Weight rho H A g is carried by the ground spring k A d, so the static
-    # penetration is d = rho H g / k = 9.81e-5 m (0.2% of the element size).
-    # Stated bounds: max penetration below 1% of h = 0.05 m, and mean
+    # penetration is d = rho H g / k = 9.81e-5 m (0.1% of the element size).
+    # Stated bounds: max penetration below 1% of h = 0.1 m, and mean
     # penetration of the bottom nodes within 2% of d (the bottom deforms a
     # little under its own weight; residual motion after 0.1 s of a contact
     # damped at zeta = 0.5 is ~1e-7 of the initial).
     mat = preset("demo_brittle")
     k = 1e7
     c = 0.5 * 2 * math.sqrt(k * mat.density * H)
-    sim = Simulation(cube, mat, obstacles=[HalfSpace((0, 0, 0), (0, 0, 1), stiffness=k, damping=c)],
+    sim = Simulation(coarse_cube, mat, obstacles=[HalfSpace((0, 0, 0), (0, 0, 1), stiffness=k, damping=c)],
                      gravity=(0, 0, -9.81))
     sim.run(duration=0.1, frames=2)
     d = -sim.state.x[sim.state.mask("zmin"), 2]
     expected = mat.density * H * 9.81 / k
-    assert d.max() < 0.01 * 0.05
+    assert d.max() < 0.01 * 0.1
     assert d.mean() == pytest.approx(expected, rel=0.02)
     assert sim.state.kinetic_energy() < 1e-6 * sim.state.mass.sum() * 9.81 * H
 
 
 @pytest.mark.parametrize("zeta", [0.1, 0.3])
-def test_restitution_of_a_stiff_block_matches_the_spring_dashpot_closed_form(cube, zeta):
+def test_restitution_of_a_stiff_block_matches_the_spring_dashpot_closed_form(coarse_cube, zeta):
     # A rigid block on a linear spring-dashpot rebounds with
     # e = exp(-pi zeta / sqrt(1 - zeta^2)), zeta = c / (2 sqrt(k m')), m' = rho H.
     # The block is elastic (E = 1e9 Pa): its stiffness E A / H = 1e8 N/m is
@@ -64,7 +70,7 @@ def test_restitution_of_a_stiff_block_matches_the_spring_dashpot_closed_form(cub
     w = 1000.0  # contact frequency [rad/s]: contact lasts pi / w = 3.1 ms
     k = w**2 * mp
     c = 2 * zeta * math.sqrt(k * mp)
-    sim = Simulation(cube, stiff, obstacles=[HalfSpace((0, 0, -1e-4), (0, 0, 1), stiffness=k, damping=c)],
+    sim = Simulation(coarse_cube, stiff, obstacles=[HalfSpace((0, 0, -1e-4), (0, 0, 1), stiffness=k, damping=c)],
                      conditions=[InitialVelocity(Box((-1, -1, -1), (1, 1, 1)), value=(0, 0, -1.0))])
     M = sim.state.mass.sum()
     v_in = sim.state.momentum()[2] / M
@@ -99,3 +105,26 @@ def test_impactor_impulse_equals_the_body_momentum_change(integrator):
     assert J[2] < -0.1  # a real blow, pushing the bar down
     assert abs(J[0]) > 1e-3 * abs(J[2])  # friction drags it along x
     assert np.abs(sim.state.momentum() - p0 - J).max() < 1e-10 * np.linalg.norm(J)
+
+
+def test_sliding_block_decelerates_at_mu_g(coarse_cube):
+    # Coulomb friction on a sliding block: the tangential impulse is
+    # mu * (normal impulse) and the normal impulse over t is M g t (the block
+    # starts and ends at rest vertically, up to the small settling motion), so
+    # the centre-of-mass speed falls as v0 - mu g t while it slides. The
+    # contact is damped near-critically (zeta = 0.5), so f_n stays positive
+    # and max(f_n, 0) = f_n. Tolerance 2% of the speed lost (vertical
+    # settling and the elastic rocking of the block).
+    mat = preset("demo_brittle")
+    k = 1e7
+    c = 0.5 * 2 * math.sqrt(k * mat.density * H)
+    mu, v0, t = 0.3, 0.5, 0.08
+    ground = HalfSpace((0, 0, 0), (0, 0, 1), stiffness=k, damping=c, friction=mu)
+    sim = Simulation(coarse_cube, mat, obstacles=[ground], gravity=(0, 0, -9.81),
+                     conditions=[InitialVelocity(Box((-1, -1, -1), (1, 1, 1)), value=(v0, 0, 0))])
+    sim.run(duration=t, frames=1)
+    M = sim.state.mass.sum()
+    v = sim.state.momentum()[0] / M
+    assert v0 - v == pytest.approx(mu * 9.81 * t, rel=0.02)
+    # the friction impulse is what the ground delivered along x
+    assert sim.impulses()["ground"][0] == pytest.approx(M * (v - v0), rel=1e-10)
