@@ -388,9 +388,13 @@ class Simulation:
         x0, v0 = s.x.copy(), s.v.copy()
         alpha = self.damping
         if self.integrator == "euler":
+            key = self._mesh_key
             f = self._forces(t, fracture=True)
-            if (s.n_nodes, s.n_elements) != self._mesh_key:
-                self._refresh("fracture")
+            if self._mesh_key != key:
+                # the split came before this step's update: take the step with
+                # the new mesh's bound (slivers may have lowered it)
+                dt = min(dt, self.dt)
+                self.h = dt
             x0, v0 = s.x.copy(), s.v.copy()
             if record:
                 self.history.append(self._record(f))
