@@ -40,7 +40,15 @@ def _session(h: float | None) -> Iterator[object]:
             gmsh.option.setNumber("Mesh.MeshSizeMax", h)
             gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
         gmsh.model.add("ductile")
-        yield gmsh
+        try:
+            yield gmsh
+        except Exception as e:
+            # The gmsh API raises bare Exception (syntax errors in a .geo,
+            # failed meshing); make it an expected error so the command line
+            # prints one line instead of a traceback.
+            if type(e) is Exception:
+                raise ValueError(f"gmsh: {e}") from None
+            raise
     finally:
         gmsh.finalize()
 
