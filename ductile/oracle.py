@@ -276,6 +276,14 @@ def _check_rest(rest: np.ndarray) -> None:
             f"must exceed {DEGENERATE_RTOL:g})")
 
 
+def _check_finite(m: int, fields: Mapping[str, np.ndarray]) -> None:
+    for name, a in fields.items():
+        bad = np.flatnonzero(~np.isfinite(np.asarray(a).reshape(m, -1)).all(axis=1))
+        if bad.size:
+            raise OracleInputError(f"elements[{int(bad[0])}]: {name} overflowed to a non-finite value "
+                                   "(input magnitudes too large for float64)")
+
+
 def element_oracle(data: Any) -> dict[str, Any]:
     """The element oracle: per-element kinematics, stresses and forces.
 
@@ -322,10 +330,15 @@ def element_oracle(data: Any) -> dict[str, Any]:
     B, vol = el.shape_gradients(rest)
     beta = el.beta_matrices(rest)
     with np.errstate(all="ignore"):
+        # Overflow check before the split: the eigen-decomposition cannot take
+        # non-finite stresses, and the message should name the element.
+        pre = evaluate(B, vol, pos, vel, material, eps_p, viscosity=True, plasticity=True, split=False)
+        nu = el.strain_rate(pre.F, el.deformation_gradient(vel, B))
+        _check_finite(len(rest), {"F": pre.F, "strain": pre.strain, "strain_rate": nu,
+                                  "plastic_strain": pre.plastic_strain, "stress": pre.stress, "forces": pre.forces})
         es = evaluate(B, vol, pos, vel, material, eps_p, viscosity=True, plasticity=True, split=True)
-        nu = es.strain_rate
-        if nu is None:  # inviscid material: evaluate skips it, the oracle still reports it
-            nu = el.strain_rate(es.F, el.deformation_gradient(vel, B))
+        if es.strain_rate is not None:  # inviscid materials skip it in evaluate; the oracle reports it anyway
+            nu = es.strain_rate
     fields = {
         "volume": vol,
         "beta": beta,
@@ -341,11 +354,7 @@ def element_oracle(data: Any) -> dict[str, Any]:
         "forces_tensile": es.forces_tensile,
         "forces_compressive": es.forces_compressive,
     }
-    for name, a in fields.items():
-        bad = np.flatnonzero(~np.isfinite(a.reshape(len(rest), -1)).all(axis=1))
-        if bad.size:
-            raise OracleInputError(f"elements[{int(bad[0])}]: {name} overflowed to a non-finite value "
-                                   "(input magnitudes too large for float64)")
+    _check_finite(len(rest), fields)
     return {"elements": [{k: a[e] for k, a in fields.items()} for e in range(len(rest))]}
 
 
