@@ -54,16 +54,21 @@ def plastic_update(eps: np.ndarray, eps_p: np.ndarray, gamma1: float, gamma2: fl
     (m, 3, 3) array
         The updated plastic strain (a new array). Elements that do not
         yield keep ``eps_p`` unchanged, bit for bit. ``gamma1 = gamma2 = 0``
-        keeps ``eps_p = 0``: the brittle model.
+        keeps ``eps_p = 0``: the brittle model. An element whose strain (or
+        previous plastic strain) is not finite gets a non-finite plastic
+        strain, never a silently kept old value, so that
+        :func:`ductile.physics.check_finite` on the result names it. Any
+        leading batch shape ``(..., 3, 3)`` works.
     """
-    eps_p = np.asarray(eps_p)
-    dev = deviator(eps - eps_p)
+    eps_p = np.asarray(eps_p, dtype=float)
+    dev = deviator(np.asarray(eps, dtype=float) - eps_p)
     nd = frobenius(dev)
-    yielded = nd > gamma1
-    safe = np.where(yielded, nd, 1.0)
-    trial = eps_p + (np.where(yielded, (nd - gamma1) / safe, 0.0))[:, None, None] * dev
+    # "not <=" rather than ">": a NaN norm counts as yielding and poisons the
+    # result instead of being skipped (spec: NaN never travels silently).
+    yielded = ~(nd <= gamma1)
+    safe = np.where(yielded & (nd > 0), nd, 1.0)
+    trial = eps_p + (np.where(yielded, (nd - gamma1) / safe, 0.0))[..., None, None] * dev
     nt = frobenius(trial)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(nt > 0, np.minimum(1.0, gamma2 / np.where(nt > 0, nt, 1.0)), 1.0)
-    capped = trial * scale[:, None, None]
-    return np.where(yielded[:, None, None], capped, eps_p)
+    scale = np.where(nt > 0, np.minimum(1.0, gamma2 / np.where(nt > 0, nt, 1.0)), 1.0)
+    capped = trial * scale[..., None, None]
+    return np.where(yielded[..., None, None], capped, eps_p)
