@@ -20,6 +20,7 @@ __all__ = [
     "preset",
     "lame_from_young",
     "elastic_limit_from_yield",
+    "plastic_limit_from_elongation",
 ]
 
 _FIELDS = ("lam", "mu", "phi", "psi", "density", "toughness", "elastic_limit", "plastic_limit")
@@ -45,6 +46,31 @@ def elastic_limit_from_yield(sigma_y: float, E: float, nu: float) -> float:
     paper's strain doubles it: ``gamma1 = 2 sqrt(2/3) (1 + nu) sigma_y / E``.
     """
     return 2.0 * math.sqrt(2.0 / 3.0) * (1.0 + nu) * sigma_y / E
+
+
+def plastic_limit_from_elongation(elongation: float) -> float:
+    """Plastic limit gamma2 that allows a given permanent uniaxial elongation.
+
+    In uniaxial loading the plastic strain stays proportional to
+    ``N = diag(2, -1, -1) / sqrt(6)`` (unit Frobenius norm), so at the cap
+    ``eps_p = gamma2 N``. Released, the bar is stress-free when
+    ``F^T F = I + eps_p``: its axial stretch is ``sqrt(1 + 2 gamma2 / sqrt(6))``.
+    Setting that stretch to ``1 + elongation`` gives
+    ``gamma2 = sqrt(6) / 2 ((1 + elongation)^2 - 1)``.
+
+    Parameters
+    ----------
+    elongation : float
+        Permanent (plastic) elongation, e.g. 0.12 for 12 %.
+
+    Returns
+    -------
+    float
+        gamma2 on the doubled strain of the papers' convention.
+    """
+    if not elongation >= 0:
+        raise ValueError(f"elongation must be >= 0, got {elongation}")
+    return math.sqrt(6.0) / 2.0 * ((1.0 + elongation) ** 2 - 1.0)
 
 
 @dataclass(frozen=True)
@@ -191,7 +217,12 @@ def _from_young(name: str, E: float, nu: float, rho: float, sources: dict[str, s
 
 
 _GLASS_E, _GLASS_NU = 70e9, 0.22
-_AL_E, _AL_NU, _AL_YIELD = 69e9, 0.33, 275e6
+# Aluminium 6061-T6, Aluminum Association typical values as tabulated by
+# MatWeb / ASM (e.g. https://www.mfgproto.com/aluminum-6061-t6-data-sheet/):
+# E = 68.9 GPa, nu = 0.33, tensile yield 276 MPa, density 2.70 g/cc,
+# elongation at break 12 % (1.6 mm sheet; 17 % for 12.7 mm bar).
+_AL_E, _AL_NU, _AL_YIELD, _AL_ELONG = 68.9e9, 0.33, 276e6, 0.12
+_DEMO_YIELD = 5.0e4
 _DEMO_E, _DEMO_NU = 5.0e6, 0.3
 
 #: Named presets. Every number records where it comes from in ``sources``.
@@ -233,14 +264,20 @@ PRESETS: dict[str, Material] = {
     "aluminium": _from_young(
         "aluminium", _AL_E, _AL_NU, 2700.0,
         {
-            "young": "69 GPa, aluminium 6061-T6 (typical handbook value)",
-            "poisson": "0.33 (handbook)",
-            "density": "2700 kg/m^3 (handbook)",
-            "elastic_limit": "from yield stress 275 MPa (6061-T6) via gamma1 = 2 sqrt(2/3)(1+nu) sigma_y/E",
-            "plastic_limit": "0.2 chosen for demonstration (about 10% Green strain of plastic flow)",
-            "toughness": "infinite: no fracture calibration is available",
+            "young": "68.9 GPa, aluminium 6061-T6 (Aluminum Association typical value, MatWeb/ASM data sheet)",
+            "poisson": "0.33 (same data sheet; 'estimated from trends in similar Al alloys')",
+            "density": "2700 kg/m^3 (same data sheet)",
+            "elastic_limit": "from the tensile yield stress 276 MPa (6061-T6, same data sheet) via "
+                             "gamma1 = 2 sqrt(2/3) (1+nu) sigma_y / E (doubled strain, spec section 6)",
+            "plastic_limit": "from the elongation at break 12 % (1.6 mm sheet, same data sheet) via "
+                             "plastic_limit_from_elongation: the cap then allows 12 % permanent uniaxial "
+                             "elongation. A reading, not a calibration: the model is perfectly plastic "
+                             "up to the cap, real 6061-T6 hardens and necks",
+            "toughness": "infinite: no calibration of the mesh-dependent separation tensor is available",
+            "damping": "phi = psi = 0 (add per scene)",
         },
-        elastic_limit=elastic_limit_from_yield(_AL_YIELD, _AL_E, _AL_NU), plastic_limit=0.2,
+        elastic_limit=elastic_limit_from_yield(_AL_YIELD, _AL_E, _AL_NU),
+        plastic_limit=plastic_limit_from_elongation(_AL_ELONG),
     ),
     "demo_ductile": _from_young(
         "demo_ductile", _DEMO_E, _DEMO_NU, 1000.0,
@@ -249,12 +286,14 @@ PRESETS: dict[str, Material] = {
             "poisson": "0.3, generic",
             "density": "1000 kg/m^3, chosen",
             "psi": "20 Pa s chosen, as demo_brittle",
-            "elastic_limit": "from a yield stress of 50 kPa (chosen) via gamma1 = 2 sqrt(2/3)(1+nu) sigma_y/E",
-            "plastic_limit": "0.5 chosen: lets a bar stretch visibly before the cap binds",
+            "elastic_limit": "from a yield stress of 50 kPa (chosen: 1 % of E, so yield starts at about "
+                             "1 % stretch) via gamma1 = 2 sqrt(2/3)(1+nu) sigma_y/E",
+            "plastic_limit": "0.5 chosen: lets a bar stretch visibly before the cap binds (up to "
+                             "18.7 % permanent uniaxial elongation, see plastic_limit_from_elongation)",
             "toughness": "chosen for the built-in tearing scene (N)",
         },
         psi=20.0, toughness=80.0,
-        elastic_limit=elastic_limit_from_yield(5.0e4, _DEMO_E, _DEMO_NU), plastic_limit=0.5,
+        elastic_limit=elastic_limit_from_yield(_DEMO_YIELD, _DEMO_E, _DEMO_NU), plastic_limit=0.5,
     ),
 }
 

@@ -31,7 +31,8 @@ import pytest
 
 from ductile import element as el
 from ductile.io import read_mesh
-from ductile.material import Material, PRESETS, elastic_limit_from_yield, lame_from_young
+from ductile.material import (Material, PRESETS, elastic_limit_from_yield, lame_from_young,
+                              plastic_limit_from_elongation)
 from ductile.physics import evaluate
 from ductile.plasticity import deviator, frobenius, plastic_update
 
@@ -520,3 +521,40 @@ def test_ductile_presets_are_consistent(name):
         F = np.diag(np.sqrt(1 + 2 * e))[None]
         out = plastic_update(el.strain(F), np.zeros((1, 3, 3)), m.elastic_limit, m.plastic_limit)
         assert bool(np.any(out != 0)) == yields
+
+
+@pytest.mark.parametrize("elongation", [0.12, 0.187, 0.02])
+def test_plastic_limit_from_elongation_gives_that_permanent_stretch(elongation):
+    """Uniaxial flow to the cap, then release: the stress-free bar is longer by
+    exactly ``elongation`` (1e-12: eps_p is the rescaled closed-form trial)."""
+    g2 = plastic_limit_from_elongation(elongation)
+    g1 = 0.01
+    mat = Material(lam=LAM, mu=MU, elastic_limit=g1, plastic_limit=g2)
+    rest = single_rest()
+    B, vol = el.shape_gradients(rest)
+    eps_p = np.zeros((1, 3, 3))
+    # stretch until |dev(eps)| = sqrt(2/3)(s^2 - 1) exceeds gamma1 + gamma2 (cap reached)
+    s_peak = math.sqrt(1 + 1.2 * (g1 + g2) / math.sqrt(2 / 3))  # 20 % past the cap
+    for s in np.linspace(1.0, s_peak, 50):
+        st = evaluate(B, vol, rest @ F_of(s, 0.0).T, None, mat, eps_p, viscosity=False)
+        eps_p = st.plastic_strain
+    assert frobenius(eps_p)[0] == pytest.approx(g2, rel=1e-14)
+    # released and stress-free: F^T F = I + eps_p (diagonal, so F = sqrt of it)
+    F_free = np.sqrt(np.diag(np.eye(3) + eps_p[0]))
+    assert F_free[0] == pytest.approx(1 + elongation, rel=1e-12)
+    # lateral contraction of a deviatoric plastic strain: (1 - g2/sqrt(6))^(1/2)
+    assert F_free[1] == pytest.approx(math.sqrt(1 - g2 / math.sqrt(6)), rel=1e-12)
+    st = evaluate(B, vol, rest @ np.diag(F_free).T, None, mat, eps_p, viscosity=False)
+    assert np.array_equal(st.plastic_strain, eps_p)  # no further yield
+    assert frobenius(st.stress)[0] <= 1e-12 * (LAM + 2 * MU) * g2  # stress-free to rounding
+
+
+def test_aluminium_preset_numbers():
+    """The aluminium preset reproduces its data-sheet inputs (6061-T6: E 68.9 GPa,
+    nu 0.33, yield 276 MPa, elongation 12 %) through the documented conversions."""
+    m = PRESETS["aluminium"]
+    assert m.young == pytest.approx(68.9e9, rel=1e-12)
+    assert m.poisson == pytest.approx(0.33, rel=1e-12)
+    # gamma1 inverted back to the yield stress
+    assert m.elastic_limit / (2 * math.sqrt(2 / 3) * (1 + 0.33) / 68.9e9) == pytest.approx(276e6, rel=1e-12)
+    assert math.sqrt(1 + 2 * m.plastic_limit / math.sqrt(6)) == pytest.approx(1.12, rel=1e-14)
