@@ -558,3 +558,51 @@ def test_aluminium_preset_numbers():
     # gamma1 inverted back to the yield stress
     assert m.elastic_limit / (2 * math.sqrt(2 / 3) * (1 + 0.33) / 68.9e9) == pytest.approx(276e6, rel=1e-12)
     assert math.sqrt(1 + 2 * m.plastic_limit / math.sqrt(6)) == pytest.approx(1.12, rel=1e-14)
+
+
+def test_split_children_inherit_plastic_strain_and_state_file_keeps_it(bar_rest, tmp_path):
+    """Project rule (spec 6): split elements inherit their parent's eps_p.
+
+    Under an affine deformation both halves of a bisected element have the
+    parent's F, so with the inherited eps_p their next plastic update and
+    stress equal the parent's exactly (an expectation independent of the
+    split code: the same formula on the same numbers). A reset eps_p, as in
+    the thesis, would give a different stress. The state file keeps eps_p bit
+    for bit.
+    """
+    from ductile.state import State, load_state
+
+    m = read_mesh(MESH)
+    mat = Material(lam=LAM, mu=MU, elastic_limit=G1, plastic_limit=G2)
+    F = F_of(1.08, 0.05)
+    state = State(m, density=1000.0, x=m.points @ F.T)
+    st = evaluate(state.B, state.vol, state.element_points("x"), None, mat, state.plastic_strain, viscosity=False)
+    state.plastic_strain = st.plastic_strain
+    assert frobenius(state.plastic_strain).min() > 0.01  # every element has yielded
+    # bisect edge (0, 1) of element 0: the new node at the midpoint
+    e = 0
+    a, b, c, d = state.tets[e]
+    mid = state.add_nodes(np.array([a]), np.array([b]), np.array([0.5]))[0]
+    state.set_element_nodes(np.array([e]), np.array([[mid, b, c, d]]))
+    child = state.add_elements(np.array([[a, mid, c, d]]), parents=np.array([e]))[0]
+    assert state.n_elements == len(m.tets) + 1
+    assert np.array_equal(state.plastic_strain[child], state.plastic_strain[e])
+    assert state.vol[e] + state.vol[child] == pytest.approx(abs(np.linalg.det(
+        (m.points[[m.tets[e][1], m.tets[e][2], m.tets[e][3]]] - m.points[m.tets[e][0]]).T)) / 6, rel=1e-13)
+    # release to the rest shape: the inherited eps_p leaves a residual stress
+    F2 = np.eye(3)
+    state.x = state.rest @ F2.T
+    st2 = evaluate(state.B, state.vol, state.element_points("x"), None, mat, state.plastic_strain, viscosity=False)
+    eps2 = el.strain(F2[None])
+    parent_next = plastic_update(eps2, st.plastic_strain[e][None], G1, G2)
+    sig_next = el.elastic_stress(eps2 - parent_next, LAM, MU)[0]
+    for k in (e, child):
+        assert frobenius(st2.plastic_strain[k] - parent_next[0]) <= REL * FLOOR
+        assert frobenius(st2.stress[k] - sig_next) <= REL * FLOOR * (LAM + 2 * MU)
+    # a reset child (the thesis) would be stress-free at rest instead
+    assert frobenius(sig_next) > 0.01 * (LAM + 2 * MU) * G1
+    # the state file keeps the plastic strain bit for bit
+    state.plastic_strain = st2.plastic_strain
+    back = load_state(state.save(tmp_path / "state.npz"))
+    assert np.array_equal(back.plastic_strain, state.plastic_strain)
+    assert back.plastic_strain.dtype == np.float64
