@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["deviator", "frobenius", "plastic_update"]
+__all__ = ["deviator", "frobenius", "plastic_update", "uniaxial_tension", "released_stretch"]
 
 _I3 = np.eye(3)
 
@@ -72,3 +72,51 @@ def plastic_update(eps: np.ndarray, eps_p: np.ndarray, gamma1: float, gamma2: fl
     scale = np.where(nt > 0, np.minimum(1.0, gamma2 / np.where(nt > 0, nt, 1.0)), 1.0)
     capped = trial * scale[..., None, None]
     return np.where(yielded[..., None, None], capped, eps_p)
+
+
+def uniaxial_tension(stretch: np.ndarray | float, lam: float, mu: float, gamma1: float,
+                     gamma2: float) -> tuple[np.ndarray, np.ndarray]:
+    """Quasi-static closed form of a bar in uniaxial tension (monotone loading).
+
+    The bar is stretched by ``s`` along x and free laterally:
+    ``F = diag(s, t, t)``, lateral stress zero. In uniaxial loading the plastic
+    strain stays ``eps_p = a N`` with ``N = diag(2, -1, -1) / sqrt(6)``.
+    With ``x = s^2 - 1`` and ``u = t^2 - 1`` the lateral equilibrium
+    ``lam tr(eps_e) + 2 mu (eps_e)_yy = 0`` gives
+    ``u = -(lam x + 2 mu a / sqrt(6)) / (2 (lam + mu))``, and the deviator of
+    the strain is ``sqrt(2/3) (x - u) N``. On the yield surface
+    (``sqrt(2/3)(x - u) - a = gamma1``) these solve to
+
+        a = sqrt(3/2) x - 3 (lam + mu) / (3 lam + 2 mu) * gamma1,
+
+    clipped to ``[0, gamma2]`` (elastic below, cap above). ``a = 0`` exactly
+    at the uniaxial second Piola-Kirchhoff stress ``S_xx = sigma_y`` of
+    :func:`ductile.material.elastic_limit_from_yield`.
+
+    Parameters
+    ----------
+    stretch : float or array
+        Axial stretch ``s`` (peak of a monotone loading).
+    lam, mu : float
+        Lame constants.
+    gamma1, gamma2 : float
+        Elastic and plastic limit.
+
+    Returns
+    -------
+    lateral : array
+        Lateral stretch ``t``.
+    a : array
+        Plastic strain amplitude: ``eps_p = a N``. Released, the bar is
+        stress-free at the axial stretch ``sqrt(1 + 2 a / sqrt(6))``
+        (see :func:`released_stretch`).
+    """
+    x = np.asarray(stretch, dtype=float) ** 2 - 1.0
+    a = np.clip(np.sqrt(1.5) * x - 3.0 * (lam + mu) / (3.0 * lam + 2.0 * mu) * gamma1, 0.0, gamma2)
+    u = -(lam * x + 2.0 * mu * a / np.sqrt(6.0)) / (2.0 * (lam + mu))
+    return np.sqrt(1.0 + u), a
+
+
+def released_stretch(a: np.ndarray | float) -> np.ndarray:
+    """Axial stretch of the stress-free state ``F^T F = I + a N`` (uniaxial plastic strain ``a N``)."""
+    return np.sqrt(1.0 + 2.0 * np.asarray(a, dtype=float) / np.sqrt(6.0))

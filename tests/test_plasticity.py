@@ -606,3 +606,42 @@ def test_split_children_inherit_plastic_strain_and_state_file_keeps_it(bar_rest,
     back = load_state(state.save(tmp_path / "state.npz"))
     assert np.array_equal(back.plastic_strain, state.plastic_strain)
     assert back.plastic_strain.dtype == np.float64
+
+
+@pytest.mark.parametrize("name", ["demo_ductile", "aluminium"])
+def test_uniaxial_tension_closed_form_against_discrete_update(name):
+    """plasticity.uniaxial_tension (closed form) against the library's discrete
+    update with the lateral stretch found numerically (brentq on the lateral
+    stress of evaluate) at every step of a monotone path through all regimes.
+
+    Tolerance 1e-10 relative on a and t: brentq is run to xtol 1e-15 on t, and
+    a depends on t with a factor of order one.
+    """
+    from scipy.optimize import brentq
+
+    from ductile.plasticity import released_stretch, uniaxial_tension
+
+    m = PRESETS[name]
+    g1, g2 = m.elastic_limit, m.plastic_limit
+    rest = single_rest()
+    B, vol = el.shape_gradients(rest)
+    s_cap = math.sqrt(1 + (g1 + g2) * 1.5)  # beyond the cap for any nu
+    eps_p = np.zeros((1, 3, 3))
+    regimes = set()
+    for s in np.linspace(1.0, s_cap, 80)[1:]:
+        def lateral_stress(t, s=s):
+            x = rest @ np.diag([s, t, t]).T
+            return evaluate(B, vol, x, None, m, eps_p, viscosity=False).stress[0, 1, 1] / m.mu
+        t = brentq(lateral_stress, 0.5, 1.0 + 1e-9, xtol=1e-15, rtol=1e-15)
+        st = evaluate(B, vol, rest @ np.diag([s, t, t]).T, None, m, eps_p, viscosity=False)
+        eps_p = st.plastic_strain
+        t_ref, a_ref = uniaxial_tension(s, m.lam, m.mu, g1, g2)
+        N = np.diag([2.0, -1.0, -1.0]) / math.sqrt(6.0)
+        assert t == pytest.approx(float(t_ref), rel=1e-10)
+        assert frobenius(eps_p[0] - float(a_ref) * N) <= 1e-10 * max(float(a_ref), g1)
+        assert abs(st.stress[0, 2, 2]) <= 1e-9 * m.mu * g1  # both lateral stresses vanish
+        regimes.add("elastic" if a_ref == 0 else ("cap" if a_ref == g2 else "plastic"))
+    assert regimes == {"elastic", "plastic", "cap"}
+    # released_stretch inverts plastic_limit_from_elongation (two independent formulas)
+    for e in (0.0, 0.05, 0.12, 0.3):
+        assert float(released_stretch(plastic_limit_from_elongation(e))) == pytest.approx(1 + e, rel=1e-14)
