@@ -1,0 +1,338 @@
+"""Fracture: detection from the separation tensor, events, fragments.
+
+:class:`FractureModel` is called by the time loop once per step, after the
+force evaluation (spec sections 5 and 7, project rules):
+
+1. per-node separation tensors from the tensile/compressive element forces
+   (:func:`ductile.element.separation_tensors`) and their largest eigenpairs
+   (:func:`ductile.element.largest_eigenpairs`, deterministic sign);
+2. nodes whose largest eigenvalue exceeds the toughness fail, in decreasing
+   order of the eigenvalue (ties: lowest node index first); the plane goes
+   through the node's world position with the eigenvector as normal; at most
+   one fracture per node per step, and a node created or touched by an event
+   of this step (the failing node, its copy and every node of an element
+   split, created or moved) waits for the next force evaluation;
+3. each event is one call of :func:`ductile.remesh.split_node`;
+4. after a step with fractures, the *fragment pass*: a touched node whose
+   elements fall into several face-connected groups is replicated once per
+   group, so pieces touching only at a node or along an edge separate.
+
+Budgets (the thesis' proposal for real-time use, off by default):
+``max_events_per_step`` and ``max_elements``; when one binds, the event log
+says so. Contact between fragments is out of scope: fragments may
+interpenetrate.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from . import element as el
+from .material import Material
+from .mesh import LOCAL_FACES, face_adjacency
+from .physics import ElementState
+from .remesh import DEFAULT_MIN_QUALITY, DEFAULT_SNAP, split_node
+from .state import State
+from .topology import Topology, element_faces
+
+__all__ = ["FractureModel", "DEFAULTS", "separate_fragments", "fragments", "crack_faces", "conserved_quantities"]
+
+#: Default fracture parameters (scene keys of the ``[fracture]`` table).
+DEFAULTS: dict[str, Any] = {
+    "snap": DEFAULT_SNAP,
+    "min_quality": DEFAULT_MIN_QUALITY,
+    "max_events_per_step": None,
+    "max_elements": None,
+    "check_topology": False,
+}
+
+
+def separate_fragments(state: State, topo: Topology, nodes: list[int] | np.ndarray,
+                       origin: list[int] | None = None) -> list[tuple[int, list[int]]]:
+    """Fragment pass: replicate nodes whose elements form several face-connected groups.
+
+    Parameters
+    ----------
+    state, topo : State, Topology
+        Changed in place.
+    nodes : sequence of int
+        Candidate nodes (those touched this step), processed in increasing order.
+    origin : list of int, optional
+        Node-origin table to extend for the copies.
+
+    Returns
+    -------
+    list of (node, copies)
+        For every replicated node, the copies made (group ``k + 1`` gets
+        ``copies[k]``; the group with the lowest element id keeps the node).
+    """
+    out: list[tuple[int, list[int]]] = []
+    for v in sorted(set(int(u) for u in nodes)):
+        star = sorted(topo.incident[v])
+        if len(star) < 2:
+            continue
+        parent = {e: e for e in star}
+
+        def find(e: int) -> int:
+            while parent[e] != e:
+                parent[e] = parent[parent[e]]
+                e = parent[e]
+            return e
+
+        for e in star:
+            for key in element_faces(state.tets[e].tolist()):
+                if v in key:
+                    for f in topo.faces[key]:
+                        if f != e:
+                            ra, rb = find(e), find(f)
+                            if ra != rb:
+                                parent[max(ra, rb)] = min(ra, rb)
+        groups: dict[int, list[int]] = {}
+        for e in star:
+            groups.setdefault(find(e), []).append(e)
+        if len(groups) < 2:
+            continue
+        ordered = sorted(groups.values(), key=lambda g: g[0])
+        copies = state.add_nodes(np.full(len(ordered) - 1, v)).tolist()
+        topo.add_nodes(len(copies))
+        if origin is not None:
+            origin.extend([origin[v]] * len(copies))
+        changes = []
+        elems, new_tets = [], []
+        for c, g in zip(copies, ordered[1:]):
+            for e in g:
+                old = state.tets[e].tolist()
+                new = [c if u == v else u for u in old]
+                changes.append((e, old, new))
+                elems.append(e)
+                new_tets.append(new)
+        state.set_element_nodes(np.array(elems), np.array(new_tets))
+        topo.update(changes)
+        state.recompute_mass([v] + copies, topo.incident)
+        out.append((v, copies))
+    return out
+
+
+def fragments(state: State) -> dict[str, np.ndarray]:
+    """Connected components over shared faces and their integral properties.
+
+    Returns
+    -------
+    dict
+        ``id`` (m,) fragment id per element (numbered by lowest element),
+        ``count``, and per fragment ``mass``, ``volume`` (rest),
+        ``center_of_mass`` (world) and ``momentum``, integrated over the
+        elements with the linear fields (equal to the lumped-mass sums once
+        fragments share no node).
+    """
+    tets = state.tets
+    m = len(tets)
+    adj = face_adjacency(tets)
+    e, k = np.nonzero(adj >= 0)
+    g = coo_matrix((np.ones(len(e)), (e, adj[e, k])), shape=(m, m))
+    count, labels = connected_components(g, directed=False)
+    vol = np.asarray(state.vol, dtype=np.float64)
+    mass_e = state.density * vol
+    xc = np.asarray(state.x, dtype=np.float64)[tets].mean(axis=1)
+    vc = np.asarray(state.v, dtype=np.float64)[tets].mean(axis=1)
+    mass = np.bincount(labels, weights=mass_e, minlength=count)
+    volume = np.bincount(labels, weights=vol, minlength=count)
+    com = np.stack([np.bincount(labels, weights=mass_e * xc[:, i], minlength=count) for i in range(3)], 1)
+    mom = np.stack([np.bincount(labels, weights=mass_e * vc[:, i], minlength=count) for i in range(3)], 1)
+    return {"id": labels.astype(np.int64), "count": int(count), "mass": mass, "volume": volume,
+            "center_of_mass": com / mass[:, None], "momentum": mom}
+
+
+def crack_faces(state: State, origin: np.ndarray) -> np.ndarray:
+    """Current crack surface: boundary triangles whose twin (same origin nodes) is also on the boundary.
+
+    Copies of a node share its rest position, so the two sides of a crack
+    are boundary triangles over the same origin nodes; the original surface
+    has no twins.
+    """
+    tets = state.tets
+    adj = face_adjacency(tets)
+    e, k = np.nonzero(adj < 0)
+    tri = tets[e[:, None], LOCAL_FACES[k]]
+    keys = np.sort(np.asarray(origin)[tri], axis=1)
+    _, inv, cnt = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    return tri[cnt[inv.ravel()] >= 2]
+
+
+class FractureModel:
+    """Detection, remeshing and fragment bookkeeping for one simulation.
+
+    Parameters
+    ----------
+    state : State
+        The simulation state (the model keeps its topology in step with it;
+        change the mesh only through the model).
+    material : Material
+        ``material.toughness`` is the threshold (N).
+    params : dict
+        ``snap`` (edge parameter, default 0.1), ``min_quality`` (default
+        0.01), ``max_events_per_step`` (None = off), ``max_elements``
+        (None = off), ``check_topology`` (False; compares the incremental
+        topology with a rebuild after every event).
+
+    Attributes
+    ----------
+    events : list of dict
+        Every event so far (the event log).
+    last_separation : (n,) array
+        Largest separation eigenvalue per node at the last :meth:`step`.
+    on_event : list of callables
+        Called with each event dict as it happens (Python API hook).
+    origin : list of int
+        For each node, the node of the initial mesh it was copied from, or
+        itself (nodes created on edges are their own origin).
+    """
+
+    def __init__(self, state: State, material: Material, params: Mapping[str, Any] | None = None) -> None:
+        params = dict(params or {})
+        unknown = sorted(set(params) - set(DEFAULTS))
+        if unknown:
+            raise ValueError(f"unknown fracture parameters {unknown} (allowed: {sorted(DEFAULTS)})")
+        p = {**DEFAULTS, **params}
+        self.snap = float(p["snap"])
+        if not 0.0 <= self.snap < 0.5:
+            raise ValueError(f"fracture parameter 'snap' must lie in [0, 0.5), got {self.snap}")
+        self.min_quality = float(p["min_quality"])
+        if not (math.isfinite(self.min_quality) and self.min_quality >= 0):
+            raise ValueError(f"fracture parameter 'min_quality' must be >= 0, got {self.min_quality}")
+        for key in ("max_events_per_step", "max_elements"):
+            v = p[key]
+            if v is not None and (isinstance(v, bool) or int(v) != v or v < 0):
+                raise ValueError(f"fracture parameter '{key}' must be a non-negative integer or None, got {v!r}")
+        self.max_events_per_step = None if p["max_events_per_step"] is None else int(p["max_events_per_step"])
+        self.max_elements = None if p["max_elements"] is None else int(p["max_elements"])
+        self.check_topology = bool(p["check_topology"])
+        self.material = material
+        self.topology = Topology(state.tets, state.n_nodes)
+        self.events: list[dict[str, Any]] = []
+        self.on_event: list[Callable[[dict[str, Any]], None]] = []
+        self.last_separation = np.zeros(state.n_nodes)
+        self.last_normals = np.zeros((state.n_nodes, 3))
+        self.origin: list[int] = list(range(state.n_nodes))
+        self.kinetic_energy_change = 0.0
+
+    def _log(self, ev: dict[str, Any]) -> None:
+        self.events.append(ev)
+        for cb in self.on_event:
+            cb(ev)
+
+    def detect(self, state: State, es: ElementState) -> tuple[np.ndarray, np.ndarray]:
+        """Largest separation eigenvalue and unit eigenvector per node."""
+        if es.forces_tensile is None or es.forces_compressive is None:
+            raise ValueError("fracture detection needs physics.evaluate(..., split=True)")
+        zeta = el.separation_tensors(es.forces_tensile, es.forces_compressive, state.tets, state.n_nodes)
+        vals, vecs = el.largest_eigenpairs(zeta)
+        self.last_separation = vals
+        self.last_normals = vecs
+        return vals, vecs
+
+    def fracture_node(self, state: State, node: int, normal: np.ndarray, *, step: int = 0, t: float = 0.0,
+                      eigenvalue: float = math.nan) -> dict[str, Any]:
+        """One fracture event at ``node`` (plane through ``x[node]``), logged; returns its dict."""
+        ev = split_node(state, self.topology, node, normal, self.snap, self.min_quality, self.max_elements)
+        d = {"kind": "fracture", "time": float(t), "step": int(step), "eigenvalue": float(eigenvalue),
+             **ev.to_dict(), "cap": "max_elements" if ev.status == "refused" else None}
+        if ev.status == "split":
+            self.origin.extend(int(q) for q in ev.new_nodes)
+            self.origin.append(self.origin[node])
+            self.kinetic_energy_change += ev.kinetic_energy_change
+            if self.check_topology:
+                self.topology.check_against_rebuild(state.tets, state.n_nodes)
+        d["_touched"] = ev.touched_nodes
+        d["_event"] = ev
+        return d
+
+    def step(self, state: State, es: ElementState, step: int, t: float) -> list[dict[str, Any]]:
+        """Detect and process the fractures of one step; return the event dicts.
+
+        ``es`` must come from ``physics.evaluate(..., split=True)`` on the
+        current state (before any remeshing of this step).
+        """
+        vals, vecs = self.detect(state, es)
+        tau = self.material.toughness
+        failing = np.flatnonzero(vals > tau)
+        out: list[dict[str, Any]] = []
+        if failing.size == 0:
+            return out
+        order = failing[np.lexsort((failing, -vals[failing]))]
+        touched: set[int] = set()
+        n_events = 0
+        for i, node in enumerate(order.tolist()):
+            if node in touched:
+                continue
+            if self.max_events_per_step is not None and n_events >= self.max_events_per_step:
+                pending = sum(1 for u in order[i:].tolist() if u not in touched)
+                cap = {"kind": "cap", "cap": "max_events_per_step", "time": float(t), "step": int(step),
+                       "pending": int(pending),
+                       "reason": f"max_events_per_step cap ({self.max_events_per_step}) binds: "
+                                 f"{pending} failing nodes wait for the next step"}
+                self._log(cap)
+                out.append(cap)
+                break
+            d = self.fracture_node(state, node, vecs[node], step=step, t=t, eigenvalue=float(vals[node]))
+            tn = d.pop("_touched")
+            d.pop("_event")
+            touched.update(tn)
+            touched.add(node)
+            if d["status"] == "split":
+                n_events += 1
+            self._log(d)
+            out.append(d)
+        if n_events:
+            sep = separate_fragments(state, self.topology, sorted(touched), self.origin)
+            if sep:
+                if self.check_topology:
+                    self.topology.check_against_rebuild(state.tets, state.n_nodes)
+                fd = {"kind": "fragment", "time": float(t), "step": int(step),
+                      "nodes": [int(v) for v, _ in sep], "copies": [[int(c) for c in cs] for _, cs in sep],
+                      "reason": f"{len(sep)} nodes joined pieces that share no face; replicated once per piece"}
+                self._log(fd)
+                out.append(fd)
+        return out
+
+    def fragments(self, state: State) -> dict[str, np.ndarray]:
+        """Fragment id per element and per-fragment mass, volume, centre of mass, momentum."""
+        return fragments(state)
+
+    def crack_faces(self, state: State) -> np.ndarray:
+        """Triangles of the current crack surface (both sides)."""
+        return crack_faces(state, np.asarray(self.origin))
+
+    def write_event_log(self, path: str | os.PathLike) -> Path:
+        """Write the event log as JSON lines (one event per line)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "w", encoding="utf-8") as fh:
+            for ev in self.events:
+                fh.write(json.dumps(ev, sort_keys=True) + "\n")
+        return path
+
+
+def conserved_quantities(state: State, material: Material) -> dict[str, Any]:
+    """Quantities a fracture event must not change (spec section 7), plus kinetic energy.
+
+    ``volume`` (rest), ``mass`` (lumped), ``momentum``, ``center_of_mass``,
+    ``elastic_energy`` (with the stored plastic strain) and
+    ``kinetic_energy`` (lumped; changes slightly on a split).
+    """
+    from .physics import evaluate
+
+    es = evaluate(state.B, state.vol, state.element_points("x"), None, material,
+                  plastic_strain=state.plastic_strain, viscosity=False, plasticity=False)
+    W = el.elastic_energy(es.elastic_strain, state.vol, material.lam, material.mu)
+    return {"volume": float(np.sum(state.vol)), "mass": float(np.sum(state.mass)),
+            "momentum": state.momentum(), "center_of_mass": state.center_of_mass(),
+            "elastic_energy": float(np.sum(W)), "kinetic_energy": state.kinetic_energy()}

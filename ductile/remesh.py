@@ -1,0 +1,428 @@
+"""One fracture event: edge bisection plus replication of the failing node.
+
+The event at node ``n`` with a world-space plane through ``x[n]`` with unit
+normal ``normal`` (spec section 7) uses a single primitive, edge bisection
+(project rule, recommended by the spec):
+
+1. **Signs.** Every other node of the elements around ``n`` (the *star*)
+   gets the sign of ``d_j = (x_j - x_n) . normal``; ``|d_j|`` at most
+   ``PLANE_RTOL`` times the longest star edge counts as 0 (rounding).
+2. **Candidate edges** are the edges of star elements that do not touch
+   ``n``. An edge is *cut* when its ends have strictly opposite signs; its
+   edge parameter is ``s = d_a / (d_a - d_b)`` measured from the lower node
+   id ``a``.
+3. **Snapping** (project rule, thresholds below): an end node whose cut
+   point lies within ``snap`` (edge parameter) of it counts as on the plane
+   (sign 0) *for all its edges*. All decisions come from the node signs, so
+   cuts and sides are consistent across edges and nodes never move.
+4. **Quality bound.** The bisections are planned on a local copy first. An
+   element a bisection creates must have rest quality
+   (:func:`ductile.element.quality`, 1 for the regular tetrahedron) of at
+   least ``min_quality`` and positive rest volume; otherwise the near end of
+   the responsible cut edge is snapped (decided per edge, never per element)
+   and the plan is redone. Snapping only removes cuts, so this terminates.
+5. **Bisection.** Each cut edge ``(a, b)`` (in increasing order) gets a new
+   node at ``(1 - s) a + s b`` in rest, world and velocity space, and every
+   element around the edge is split in two (the mesh stays conforming; the
+   2- and 3-tet cases of the thesis come out of it). Children keep the
+   parent's orientation and inherit its plastic strain.
+6. **Sides.** Every element around ``n`` now has all its nonzero node signs
+   equal: positive elements keep ``n``, negative ones get a copy ``n'``.
+   An element whose three other nodes all have sign 0 goes by the sign of
+   ``sum_j d_j`` (its centroid's side), and to the positive side on an exact
+   tie (project rule). If one side would be empty, nothing changes.
+7. **Commit.** State and :class:`~ductile.topology.Topology` are changed only
+   after the plan passed every check; masses are recomputed for the touched
+   nodes only; the faces between the two sides become crack faces (listed
+   once for each side, outward for their element).
+
+Everything is local to the star of ``n`` and the elements around the cut
+edges: no work proportional to the mesh size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import element as el
+from .mesh import LOCAL_FACES
+from .state import State
+from .topology import Topology, face_key
+
+__all__ = ["DEFAULT_SNAP", "DEFAULT_MIN_QUALITY", "PLANE_RTOL", "Event", "split_node", "plan_split"]
+
+#: Default snapping threshold (edge parameter): a cut within 10 % of an edge's
+#: length from a node moves to that node. Children of a bisection then have at
+#: least 10 % of their parent's volume. Project choice, a scene parameter.
+DEFAULT_SNAP = 0.1
+#: Default quality bound for elements a bisection creates (regular tet = 1;
+#: gmsh meshes of this project have minimum quality about 0.17, and a cut at
+#: s = 0.1 of such an element gives about 0.02). Project choice, a scene parameter.
+DEFAULT_MIN_QUALITY = 0.01
+#: Signed distances below this fraction of the longest star edge are 0
+#: (rounding tolerance, not a modelling parameter).
+PLANE_RTOL = 1e-12
+
+
+@dataclass
+class Event:
+    """Result of one fracture event (see :func:`split_node`).
+
+    Attributes
+    ----------
+    status : str
+        ``"split"``, ``"unchanged"`` (the plane does not separate the
+        elements at the node) or ``"refused"`` (a cap binds).
+    reason : str
+        Human-readable explanation.
+    node : int
+        The failing node.
+    normal : (3,) array
+        Unit plane normal (world space).
+    copy : int or None
+        Index of the replica of ``node`` (``None`` unless split).
+    new_nodes : (k,) int array
+        Nodes created on cut edges, with ``edge_a``, ``edge_b``, ``edge_s``
+        their edge ends and parameters.
+    elements_split : list of int
+        Existing elements a bisection changed.
+    elements_created : list of int
+        New element ids.
+    elements_moved : list of int
+        Elements that now use the copy (negative side).
+    snapped : list of int
+        Nodes treated as on the plane because of ``snap`` or ``min_quality``.
+    crack_faces : (c, 3) int array
+        Triangles on the crack, once for each side, outward for their element.
+    touched_nodes : list of int
+        Every node of an element split, created or moved, plus ``node`` and
+        its copy (they wait for the next force evaluation).
+    kinetic_energy_change : float
+        Lumped kinetic energy after minus before [J] (the lumped masses change).
+    """
+
+    status: str
+    reason: str
+    node: int
+    normal: np.ndarray
+    copy: int | None = None
+    new_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    edge_a: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    edge_b: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    edge_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    elements_split: list[int] = field(default_factory=list)
+    elements_created: list[int] = field(default_factory=list)
+    elements_moved: list[int] = field(default_factory=list)
+    snapped: list[int] = field(default_factory=list)
+    crack_faces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
+    touched_nodes: list[int] = field(default_factory=list)
+    kinetic_energy_change: float = 0.0
+    signs: dict[int, int] = field(default_factory=dict, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (lists and floats)."""
+        return {
+            "status": self.status, "reason": self.reason, "node": int(self.node),
+            "normal": [float(v) for v in self.normal],
+            "copy": None if self.copy is None else int(self.copy),
+            "nodes_created": len(self.new_nodes) + (self.copy is not None),
+            "elements_split": len(self.elements_split),
+            "elements_created": len(self.elements_created),
+            "elements_moved": len(self.elements_moved),
+            "snapped": [int(v) for v in self.snapped],
+            "refused": self.status == "refused",
+            "crack_faces": int(len(self.crack_faces)),
+            "kinetic_energy_change": float(self.kinetic_energy_change),
+        }
+
+
+@dataclass
+class _Plan:
+    """A planned event on a local overlay of the mesh (nothing committed)."""
+
+    cuts: list[tuple[int, int, float]]
+    tets: dict[int, list[int]]          # final connectivity of changed/new elements
+    original: dict[int, list[int]]      # connectivity before the event (existing elements)
+    parent: dict[int, int]              # new element -> existing element it inherits from
+    new_ids: list[int]
+    split: list[int]
+    moved: list[int]
+    copy: int
+    crack: list[list[int]]
+    positive: bool
+    negative: bool
+
+
+def _unit(normal: np.ndarray) -> np.ndarray:
+    nrm = np.asarray(normal, dtype=np.float64).reshape(3)
+    ln = float(np.linalg.norm(nrm))
+    if not np.isfinite(ln) or ln == 0.0:
+        raise ValueError(f"plane normal must be a finite nonzero 3-vector, got {nrm.tolist()}")
+    return nrm / ln
+
+
+def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
+          min_quality: float) -> tuple[_Plan | None, str, list[int], dict[int, int], dict[int, float]]:
+    """Plan the event; returns (plan or None, reason, snapped nodes, signs, distances)."""
+    star = topo.star(node)
+    if not star:
+        return None, f"node {node} belongs to no element", [], {}, {}
+    tets_all = state.tets
+    star_tets = tets_all[star].tolist()
+    others = sorted({v for t in star_tets for v in t} - {node})
+    xw = np.asarray(state.x, dtype=np.float64)
+    p = xw[node]
+    d_arr = (xw[others] - p) @ nrm
+    pts = xw[tets_all[star]]
+    scale = float(np.linalg.norm(pts[:, :, None, :] - pts[:, None, :, :], axis=-1).max())
+    tol = PLANE_RTOL * scale
+    d = dict(zip(others, d_arr.tolist()))
+    d[node] = 0.0
+    sign = {v: (0 if abs(dv) <= tol else (1 if dv > 0 else -1)) for v, dv in d.items()}
+    edges: set[tuple[int, int]] = set()
+    for t in star_tets:
+        opp = [v for v in t if v != node]
+        for i in range(3):
+            for j in range(i + 1, 3):
+                a, b = opp[i], opp[j]
+                edges.add((a, b) if a < b else (b, a))
+    edges_sorted = sorted(edges)
+
+    def cuts_now() -> list[tuple[int, int, float]]:
+        out = []
+        for a, b in edges_sorted:
+            if sign[a] * sign[b] < 0:
+                out.append((a, b, d[a] / (d[a] - d[b])))
+        return out
+
+    snapped: list[int] = []
+    # snapping, decided from the original signs in one pass (spec section 7)
+    snap_now = set()
+    for a, b, s in cuts_now():
+        if s < snap:
+            snap_now.add(a)
+        elif s > 1.0 - snap:
+            snap_now.add(b)
+    for v in sorted(snap_now):
+        sign[v] = 0
+        snapped.append(v)
+
+    rest = state.rest
+    x = state.x
+    n0, m0 = state.n_nodes, state.n_elements
+    while True:
+        cuts = cuts_now()
+        # ---- simulate the bisections on an overlay ----
+        tets: dict[int, list[int]] = {}
+        original: dict[int, list[int]] = {}
+        inc: dict[int, set[int]] = {}
+        parent: dict[int, int] = {}
+        last_cut: dict[int, int] = {}
+        new_ids: list[int] = []
+        coords_r: dict[int, np.ndarray] = {}
+        coords_x: dict[int, np.ndarray] = {}
+
+        def get_tet(e: int) -> list[int]:
+            t = tets.get(e)
+            if t is None:
+                t = tets_all[e].tolist()
+                original[e] = list(t)
+                tets[e] = t
+            return t
+
+        def get_inc(v: int) -> set[int]:
+            s_ = inc.get(v)
+            if s_ is None:
+                s_ = set(topo.incident[v]) if v < n0 else set()
+                inc[v] = s_
+            return s_
+
+        for ci, (a, b, s) in enumerate(cuts):
+            q = n0 + ci
+            coords_r[q] = (1.0 - s) * rest[a] + s * rest[b]
+            coords_x[q] = (1.0 - s) * xw[a] + s * xw[b]
+            around = sorted(get_inc(a) & get_inc(b))
+            for e in around:
+                t = get_tet(e)
+                ia, ib = t.index(a), t.index(b)
+                t2 = list(t)
+                t2[ia] = q
+                t[ib] = q
+                f = m0 + len(new_ids)
+                new_ids.append(f)
+                tets[f] = t2
+                parent[f] = parent.get(e, e)
+                last_cut[e] = ci
+                last_cut[f] = ci
+                get_inc(b).discard(e)
+                get_inc(q).add(e)
+                for v in t2:
+                    get_inc(v).add(f)
+        # ---- quality of everything a bisection made ----
+        made = sorted(last_cut)
+        bad_cuts: set[int] = set()
+        if made:
+            def coord(table: np.ndarray, extra: dict[int, np.ndarray], v: int) -> np.ndarray:
+                return extra[v] if v >= n0 else table[v]
+            R = np.array([[coord(rest, coords_r, v) for v in tets[e]] for e in made], dtype=np.float64)
+            X = np.array([[coord(xw, coords_x, v) for v in tets[e]] for e in made], dtype=np.float64)
+            qual = el.quality(R)
+            vol_w = el.signed_volumes(X)
+            par = [parent.get(e, e) for e in made]
+            vol_w_parent = el.signed_volumes(xw[tets_all[par]])
+            ok = (qual >= min_quality) & (qual > 0) & (np.sign(vol_w) == np.sign(vol_w_parent)) & (vol_w != 0)
+            for e, good in zip(made, ok.tolist()):
+                if not good:
+                    bad_cuts.add(last_cut[e])
+        if bad_cuts:
+            for ci in sorted(bad_cuts):
+                a, b, s = cuts[ci]
+                v = a if s <= 0.5 else b
+                if sign[v] != 0:
+                    sign[v] = 0
+                    snapped.append(v)
+            continue
+        break
+
+    # ---- sides (from the signs; children of a star element inherit its nonzero signs) ----
+    side: dict[int, int] = {}
+    for e in sorted(inc.get(node, topo.incident[node])):
+        t = tets[e] if e in tets else tets_all[e].tolist()
+        sg = {sign.get(v, 0) for v in t if v != node}
+        if 1 in sg and -1 in sg:
+            raise AssertionError(f"element {e} still straddles the plane after bisection (bug)")
+        if 1 in sg:
+            side[e] = 1
+        elif -1 in sg:
+            side[e] = -1
+        else:
+            c = sum(d.get(v, 0.0) for v in t if v != node)
+            side[e] = -1 if c < 0 else 1
+    positive = any(s_ > 0 for s_ in side.values())
+    negative = any(s_ < 0 for s_ in side.values())
+    snapped = sorted(set(snapped))
+    if not (positive and negative):
+        where = "positive" if positive else "negative"
+        why = (f"the plane leaves every element at node {node} on the {where} side"
+               + (f" (after snapping nodes {snapped})" if snapped else ""))
+        return None, why, snapped, sign, d
+    copy = n0 + len(cuts)
+    moved = sorted(e for e, s_ in side.items() if s_ < 0)
+    for e in moved:
+        t = get_tet(e)
+        t[t.index(node)] = copy
+    # crack faces: faces with `node` of positive elements that a negative element shares
+    pos_faces: dict[tuple[int, int, int], list[int]] = {}
+    for e, s_ in sorted(side.items()):
+        if s_ > 0:
+            t = tets[e] if e in tets else tets_all[e].tolist()
+            for k in range(4):
+                tri = [t[i] for i in LOCAL_FACES[k]]
+                if node in tri:
+                    pos_faces[face_key(*tri)] = tri
+    crack: list[list[int]] = []
+    for e in moved:
+        t = tets[e]
+        for k in range(4):
+            tri = [t[i] for i in LOCAL_FACES[k]]
+            if copy in tri:
+                key = face_key(*[node if v == copy else v for v in tri])
+                if key in pos_faces:
+                    crack.append(pos_faces[key])
+                    crack.append(tri)
+    split = sorted(e for e in original if e < m0 and e in last_cut)
+    plan = _Plan(cuts=cuts, tets=tets, original=original, parent=parent, new_ids=new_ids, split=split,
+                 moved=moved, copy=copy, crack=crack, positive=positive, negative=negative)
+    return plan, "", snapped, sign, d
+
+
+def plan_split(state: State, topo: Topology, node: int, normal: np.ndarray, snap: float = DEFAULT_SNAP,
+               min_quality: float = DEFAULT_MIN_QUALITY) -> tuple[int, int]:
+    """Predict ``(new elements, new nodes)`` of an event without changing anything."""
+    plan, _, _, _, _ = _plan(state, topo, node, _unit(normal), snap, min_quality)
+    if plan is None:
+        return 0, 0
+    return len(plan.new_ids), len(plan.cuts) + 1
+
+
+def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap: float = DEFAULT_SNAP,
+               min_quality: float = DEFAULT_MIN_QUALITY, max_elements: int | None = None) -> Event:
+    """Perform one fracture event at ``node`` with the world plane through ``x[node]``.
+
+    Parameters
+    ----------
+    state : State
+        Changed in place (only if the event splits).
+    topo : Topology
+        Incremental topology of ``state``; updated in place.
+    node : int
+        Failing node.
+    normal : (3,) array
+        Plane normal in world space (normalised here).
+    snap : float
+        Edge-parameter snapping threshold in ``[0, 0.5)``.
+    min_quality : float
+        Quality bound for the elements a bisection creates (``>= 0``).
+    max_elements : int, optional
+        Refuse the event if the element count would exceed this cap.
+
+    Returns
+    -------
+    Event
+        ``status`` says whether the mesh changed; State and topology are
+        unchanged unless it is ``"split"``.
+    """
+    if not (0.0 <= snap < 0.5):
+        raise ValueError(f"snap must lie in [0, 0.5), got {snap}")
+    if not (min_quality >= 0.0 and np.isfinite(min_quality)):
+        raise ValueError(f"min_quality must be a finite number >= 0, got {min_quality}")
+    node = int(node)
+    if not (0 <= node < state.n_nodes):
+        raise ValueError(f"node {node} is outside [0, {state.n_nodes})")
+    nrm = _unit(normal)
+    plan, reason, snapped, sign, _ = _plan(state, topo, node, nrm, snap, min_quality)
+    if plan is None:
+        return Event("unchanged", reason, node, nrm, snapped=snapped, signs=sign)
+    if max_elements is not None and state.n_elements + len(plan.new_ids) > max_elements:
+        return Event("refused", f"max_elements cap ({max_elements}) binds: the event would make "
+                     f"{state.n_elements + len(plan.new_ids)} elements", node, nrm, snapped=snapped, signs=sign)
+    # ---- commit ----
+    touched = {node, plan.copy}
+    for t in plan.tets.values():
+        touched.update(t)
+    for t in plan.original.values():
+        touched.update(t)
+    before = sorted(v for v in touched if v < state.n_nodes)
+    ke_before = 0.5 * float(np.sum(state.mass[before] * np.einsum("ij,ij->i", state.v[before], state.v[before])))
+    ea = np.array([c[0] for c in plan.cuts], dtype=np.int64)
+    eb = np.array([c[1] for c in plan.cuts], dtype=np.int64)
+    es = np.array([c[2] for c in plan.cuts], dtype=np.float64)
+    new_nodes = state.add_nodes(ea, eb, es) if len(ea) else np.zeros(0, np.int64)
+    copy = int(state.add_nodes(np.array([node]))[0])
+    assert copy == plan.copy
+    topo.add_nodes(len(ea) + 1)
+    changes = []
+    existing = sorted(plan.original)
+    if existing:
+        state.set_element_nodes(np.array(existing), np.array([plan.tets[e] for e in existing]))
+        changes += [(e, plan.original[e], plan.tets[e]) for e in existing]
+    if plan.new_ids:
+        ids = state.add_elements(np.array([plan.tets[f] for f in plan.new_ids]),
+                                 np.array([plan.parent[f] for f in plan.new_ids]))
+        assert ids.tolist() == plan.new_ids
+        changes += [(f, None, plan.tets[f]) for f in plan.new_ids]
+    topo.update(changes)
+    touched_sorted = sorted(touched)
+    state.recompute_mass(touched_sorted, topo.incident)
+    ke_after = 0.5 * float(np.sum(state.mass[touched_sorted]
+                                  * np.einsum("ij,ij->i", state.v[touched_sorted], state.v[touched_sorted])))
+    n_cut = len(plan.cuts)
+    reason = (f"{n_cut} cut edge{'s' if n_cut != 1 else ''} bisected, node {node} replicated as {copy}, "
+              f"{len(plan.moved)} element{'s' if len(plan.moved) != 1 else ''} moved to the copy")
+    return Event("split", reason, node, nrm, copy=copy, new_nodes=new_nodes, edge_a=ea, edge_b=eb, edge_s=es,
+                 elements_split=plan.split, elements_created=list(plan.new_ids), elements_moved=plan.moved,
+                 snapped=snapped, crack_faces=np.array(plan.crack, dtype=np.int64).reshape(-1, 3),
+                 touched_nodes=touched_sorted, kinetic_energy_change=ke_after - ke_before, signs=sign)
