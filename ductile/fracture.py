@@ -223,6 +223,7 @@ class FractureModel:
         self.last_normals = np.zeros((state.n_nodes, 3))
         self.origin: list[int] = list(range(state.n_nodes))
         self.kinetic_energy_change = 0.0
+        self.last_event = None
 
     def _log(self, ev: dict[str, Any]) -> None:
         self.events.append(ev)
@@ -241,7 +242,10 @@ class FractureModel:
 
     def fracture_node(self, state: State, node: int, normal: np.ndarray, *, step: int = 0, t: float = 0.0,
                       eigenvalue: float = math.nan) -> dict[str, Any]:
-        """One fracture event at ``node`` (plane through ``x[node]``), logged; returns its dict."""
+        """One fracture event at ``node`` (plane through ``x[node]``), logged; returns its dict.
+
+        The full :class:`ductile.remesh.Event` is kept in ``self.last_event``.
+        """
         ev = split_node(state, self.topology, node, normal, self.snap, self.min_quality, self.max_elements)
         d = {"kind": "fracture", "time": float(t), "step": int(step), "eigenvalue": float(eigenvalue),
              **ev.to_dict(), "cap": "max_elements" if ev.status == "refused" else None}
@@ -251,8 +255,8 @@ class FractureModel:
             self.kinetic_energy_change += ev.kinetic_energy_change
             if self.check_topology:
                 self.topology.check_against_rebuild(state.tets, state.n_nodes)
-        d["_touched"] = ev.touched_nodes
-        d["_event"] = ev
+        self.last_event = ev
+        self._log(d)
         return d
 
     def step(self, state: State, es: ElementState, step: int, t: float) -> list[dict[str, Any]]:
@@ -283,13 +287,10 @@ class FractureModel:
                 out.append(cap)
                 break
             d = self.fracture_node(state, node, vecs[node], step=step, t=t, eigenvalue=float(vals[node]))
-            tn = d.pop("_touched")
-            d.pop("_event")
-            touched.update(tn)
+            touched.update(self.last_event.touched_nodes)
             touched.add(node)
             if d["status"] == "split":
                 n_events += 1
-            self._log(d)
             out.append(d)
         if n_events:
             sep = separate_fragments(state, self.topology, sorted(touched), self.origin)
