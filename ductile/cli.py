@@ -18,6 +18,7 @@ from . import __version__
 #: Modules that contribute subcommands (each has ``register(subparsers)``).
 COMMAND_MODULES = [
     "ductile.meshing_cli",
+    "ductile.verify_cli",
 ]
 
 

@@ -1,0 +1,7 @@
+"""``python -m verification``: run the verification suite."""
+
+import sys
+
+from .runner import main
+
+sys.exit(main())

@@ -1,0 +1,4 @@
+"""Imports every case module so that they register (order = table order)."""
+
+from . import cases_extremes  # noqa: F401
+from . import cases_static  # noqa: F401

@@ -1,0 +1,172 @@
+"""Run verification cases, print the pass/fail table, write results and figures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import tempfile
+import time
+import traceback
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .registry import Case, Context, Outcome, select
+
+__all__ = ["run_cases", "main", "add_arguments", "run_from_args"]
+
+
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, dict):
+        return {str(k): _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _jsonable(o.tolist())
+    if isinstance(o, (np.floating, float)):
+        f = float(o)
+        return f if math.isfinite(f) else str(f)
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.bool_,)):
+        return bool(o)
+    return o
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    try:
+        return f"{float(v):.3g}"
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def run_case(c: Case, ctx: Context) -> dict[str, Any]:
+    """Run one case; never raises (an exception is a failure with its message)."""
+    t0 = time.perf_counter()
+    error = None
+    try:
+        out = c.run(ctx)
+        if not isinstance(out, Outcome):
+            raise TypeError(f"case returned {type(out).__name__}, not Outcome")
+    except Exception as e:  # a crashing case fails, with its message
+        error = f"{type(e).__name__}: {e}"
+        out = Outcome(measured={}, details={"traceback": traceback.format_exc()})
+    wall = time.perf_counter() - t0
+    checks = []
+    for chk in c.checks:
+        v = out.measured.get(chk.name)
+        checks.append({"name": chk.name, "op": chk.op, "tolerance": chk.tolerance, "reason": chk.reason,
+                       "measured": v, "passed": chk.passes(v) if v is not None else False})
+    extra = set(out.measured) - {chk.name for chk in c.checks}
+    if extra:
+        error = (error + "; " if error else "") + f"undeclared measured values {sorted(extra)}"
+    passed = error is None and all(k["passed"] for k in checks)
+    return {"case": c.name, "title": c.title, "quick_member": c.quick, "quick_run": ctx.quick,
+            "passed": passed, "error": error, "wall_time_s": wall, "checks": checks,
+            "details": out.details, "_figure": out.figure}
+
+
+def run_cases(cases: Sequence[Case], quick: bool = False, out_dir: str | Path = "paper",
+              progress: bool = True, stream=sys.stdout) -> list[dict[str, Any]]:
+    """Run cases in order, write ``<out>/results/<case>.json`` and ``<out>/figures/<case>.png``.
+
+    Returns
+    -------
+    list of dict
+        One result per case (as written to JSON).
+    """
+    out_dir = Path(out_dir)
+    (out_dir / "results").mkdir(parents=True, exist_ok=True)
+    (out_dir / "figures").mkdir(parents=True, exist_ok=True)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    machine = {"python": platform.python_version(), "numpy": np.__version__,
+               "processor": platform.processor() or platform.machine(), "system": platform.platform()}
+    results = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(cases), desc="verify", unit="case", file=sys.stderr)
+    with tempfile.TemporaryDirectory(prefix="ductile-verify-") as tmp:
+        ctx = Context(quick=quick, workdir=Path(tmp), progress=progress)
+        for c in cases:
+            if bar is not None:
+                bar.set_postfix_str(c.name)
+            r = run_case(c, ctx)
+            fig = r.pop("_figure")
+            if fig is not None:
+                fig.savefig(out_dir / "figures" / f"{c.name}.png", dpi=120, bbox_inches="tight")
+                plt.close(fig)
+                r["figure"] = f"figures/{c.name}.png"
+            r["machine"] = machine
+            (out_dir / "results" / f"{c.name}.json").write_text(json.dumps(_jsonable(r), indent=2) + "\n")
+            results.append(r)
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    print_table(results, stream)
+    return results
+
+
+def print_table(results: Sequence[dict[str, Any]], stream=sys.stdout) -> None:
+    """The pass/fail table: one row per check with measured figure and tolerance."""
+    rows = [("case", "check", "measured", "bound", "result", "time")]
+    for r in results:
+        for i, k in enumerate(r["checks"]):
+            rows.append((r["case"] if i == 0 else "", k["name"], _fmt(k["measured"]),
+                         f"{k['op']} {_fmt(k['tolerance'])}", "pass" if k["passed"] else "FAIL",
+                         f"{r['wall_time_s']:.1f}s" if i == 0 else ""))
+        if r["error"]:
+            rows.append(("", "error", r["error"][:70], "", "FAIL", ""))
+    w = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    for j, row in enumerate(rows):
+        print("  ".join(s.ljust(w[i]) for i, s in enumerate(row)).rstrip(), file=stream)
+        if j == 0:
+            print("  ".join("-" * x for x in w), file=stream)
+    n_fail = sum(not r["passed"] for r in results)
+    print(f"\n{len(results) - n_fail}/{len(results)} cases passed", file=stream)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``ductile verify`` and ``python -m verification``."""
+    p.add_argument("--quick", action="store_true", help="run only the quick (CI) subset")
+    p.add_argument("--only", nargs="+", metavar="NAME", help="run only these cases")
+    p.add_argument("--list", action="store_true", help="list the cases with their tolerances and exit")
+    p.add_argument("--out", default="paper", help="directory for results/ and figures/ (default: paper)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run what the parsed options ask for; exit status 1 if any case fails."""
+    cases = select(args.only, quick=args.quick)
+    if args.list:
+        for c in cases:
+            print(f"{c.name}{'  [quick]' if c.quick else ''}: {c.title}")
+            for k in c.checks:
+                print(f"    {k.name} {k.op} {k.tolerance:g}: {k.reason}")
+        return 0
+    results = run_cases(cases, quick=args.quick, out_dir=args.out, progress=not args.no_progress)
+    return 0 if all(r["passed"] for r in results) else 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m verification``."""
+    p = argparse.ArgumentParser(prog="python -m verification", description="ductile verification suite")
+    add_arguments(p)
+    args = p.parse_args(argv)
+    try:
+        return run_from_args(args)
+    except KeyError as e:
+        print(f"verification: error: {e.args[0]}", file=sys.stderr)
+        return 2
