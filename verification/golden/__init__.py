@@ -1,0 +1,1 @@
+"""Golden vectors for other implementations (see README.md in this folder)."""
