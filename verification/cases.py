@@ -2,3 +2,4 @@
 
 from . import cases_extremes  # noqa: F401
 from . import cases_static  # noqa: F401
+from . import cases_element  # noqa: F401

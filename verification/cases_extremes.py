@@ -127,82 +127,132 @@ def _aspect_figure(rows):
     return fig
 
 
-@case("float32_sliver_failure", "thesis failure: float32 strain on world-space slivers, float64 guard",
-      checks=[Check("float32_rel_strain_err_worst", 1.0,
-                    "reproducing the thesis: at height 5e-7 m, 1 m from the origin, float32 position rounding "
-                    "(6e-8 m) is 10% of the height, so the strain error (~u32 |x| / h_min / |eps| = 1e2) must "
-                    "exceed the strain itself (relative error >= 1: destroyed)", op=">="),
-              Check("float64_rel_strain_err_worst", 1e-6,
-                    "same inputs in float64: u64 |x| / h_min / |eps| = 1.1e-16 * 2e6 / 1e-3 = 2e-7; 1e-6 allows "
-                    "the small constant"),
+def _det3(a: np.ndarray) -> np.ndarray:
+    return (a[..., 0, 0] * (a[..., 1, 1] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 1])
+            - a[..., 0, 1] * (a[..., 1, 0] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 0])
+            + a[..., 0, 2] * (a[..., 1, 0] * a[..., 2, 1] - a[..., 1, 1] * a[..., 2, 0]))
+
+
+def thesis_beta(rest: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The thesis' pipeline, in the input's precision: ``beta = inv([[m1..m4], [1 1 1 1]])`` by cofactors.
+
+    Unity's ``Matrix4x4.inverse`` works in float32 on absolute (world)
+    coordinates; numpy's ``linalg`` would silently compute in float64, so the
+    cofactors are written out here and stay in the input dtype.
+
+    Returns
+    -------
+    beta : (4, 4) array
+    volume : float  (``|det| / 6`` of the 4x4 matrix)
+    """
+    M = np.vstack([rest.T, np.ones(4, dtype=rest.dtype)])
+    C = np.empty_like(M)
+    for i in range(4):
+        for j in range(4):
+            r = [k for k in range(4) if k != i]
+            c = [k for k in range(4) if k != j]
+            C[i, j] = (-1) ** (i + j) * _det3(M[np.ix_(r, c)])
+    d = (M[0] * C[0]).sum()
+    return C.T / d, abs(d) / 6
+
+
+@case("float32_sliver_failure", "thesis failure: float32 volumes and strains of world-space slivers; the guard",
+      checks=[Check("thesis_float32_volume_err_worst", 0.1,
+                    "reproducing thesis 4.3: the 4x4 cofactor determinant of absolute coordinates (|x| ~ 1.2 m) "
+                    "cancels terms of order |x| (edge 0.05)^2 down to a volume of 2e-10 m^3; float32 rounding "
+                    "(u32 = 6e-8) of those terms must wreck the volume by 10% or more", op=">="),
+              Check("thesis_float32_strain_err_worst", 1.0,
+                    "same pipeline: a strain of 1e-3 is smaller than the float32 error of F^T F - I on slivers "
+                    "(model u32/2 |x| / h_min / |eps| = 2e2 at h_min = 3.5e-7 m), so the relative error "
+                    "must exceed 1 (destroyed)", op=">="),
+              Check("ductile_float64_strain_err_worst", 1e-5,
+                    "ductile's pipeline (edge matrix, float64): model u64/2 |x| / h_min / |eps| = "
+                    "1.1e-16 * 1.2 / 3.5e-7 / 1e-3 = 3.9e-7, times the error-model constant 20 below: 8e-6"),
+              Check("ductile_float64_volume_err_worst", 1e-9,
+                    "edge-matrix determinant: relative error <= c kappa(Dm) u64 with kappa up to ~3e5 for "
+                    "the thinnest sliver and c <= 50 (extreme_aspect_exact): 2e-9 at worst; 1e-9 expected"),
               Check("error_model_ratio", 20.0,
-                    "measured error over the model u |x| / h_min / |eps| (both precisions, all heights) stays "
-                    "below a small constant: the failure is cancellation, as the thesis says, not a bug"),
+                    "measured strain error over the model u/2 |x| / h_min / |eps| for ductile's pipeline in "
+                    "both precisions stays below a small constant: the failure is cancellation, not a bug"),
               Check("guard_float64_mesh", 1.0,
                     "TetMesh stores float64 coordinates whatever the input dtype (1 = yes)", op=">="),
               ], quick=True)
 def float32_sliver_failure(ctx: Context) -> Outcome:
     rng = np.random.default_rng(7)
     lam, mu = 3.0e4, 1.0e4
-    heights = np.array([1e-1, 1e-2, 1e-3, 1e-4, 1e-5])  # sliver lift relative to a 0.05 m edge
+    lifts = np.array([1e-1, 1e-2, 1e-3, 1e-4, 1e-5])  # sliver lift relative to a 0.05 m edge
     edge = 0.05
     origin = np.array([1.0, 0.7, 0.4])  # world-space location, as in the thesis (Unity scene units)
     eps0 = 1e-3  # small strain, as before fracture
     rows = []
-    w32 = w64 = 0.0
+    worst: dict[str, float] = {}
     ratio = 0.0
-    for t in heights:
+    for t in lifts:
         for _ in range(4):
             R = random_rotation(rng)
             rest = origin + (edge * sliver(1.0 / t)) @ R.T
-            A = np.eye(3) + eps0 / 2 * np.diag([1.0, -0.3, -0.3])  # F with eps_11 ~ eps0
+            A = np.eye(3) + eps0 / 2 * np.diag([1.0, -0.3, -0.3])  # eps_11 ~ eps0
             pos = origin + (rest - origin) @ A.T
             hmin = float(el.min_heights(rest[None])[0])
             for dt, u in ((np.float32, U32), (np.float64, U64)):
                 r_ = rest.astype(dt)
                 p_ = pos.astype(dt)
                 ex = element_exact(r_.astype(np.float64), p_.astype(np.float64), lam, mu)
-                B, vol = el.shape_gradients(r_[None])
-                F = el.deformation_gradient(p_[None], B)
-                eps = el.strain(F)[0]
                 ne = np.linalg.norm(ex["strain"])
-                err = float(np.linalg.norm(eps - ex["strain"]) / ne)
-                verr = float(abs(vol[0] - ex["volume"]) / ex["volume"])
-                model = u / 2 * np.abs(rest).max() / hmin / ne
-                ratio = max(ratio, err / model)
-                if dt is np.float32:
-                    w32 = max(w32, err)
-                else:
-                    w64 = max(w64, err)
-                rows.append({"dtype": np.dtype(dt).name, "lift": float(t), "h_min": hmin,
-                             "quality": float(el.quality(rest[None])[0]), "strain_rel_err": err,
-                             "volume_rel_err": verr, "model": float(model)})
-    m32 = TetMesh(np.array(sliver(10.0) * edge + origin, dtype=np.float32), np.array([[0, 1, 2, 3]]))
+                # ductile's kernels (edge matrix); float32 arrays are stored as float32
+                B, vol = el.shape_gradients(r_[None])
+                eps_d = el.strain(el.deformation_gradient(p_[None], B))[0]
+                # the thesis: 4x4 inverse of absolute coordinates, all in dt
+                beta, vol_t = thesis_beta(r_)
+                F_t = p_.T @ beta[:, :3]
+                eps_t = F_t.T @ F_t - np.eye(3, dtype=dt)
+                name = np.dtype(dt).name
+                for pipe, e_, v_ in (("ductile", eps_d, vol[0]), ("thesis", eps_t, vol_t)):
+                    se = float(np.linalg.norm(e_ - ex["strain"]) / ne)
+                    ve = float(abs(float(v_) - ex["volume"]) / ex["volume"])
+                    for key, val in ((f"{pipe}_{name}_strain", se), (f"{pipe}_{name}_volume", ve)):
+                        worst[key] = max(worst.get(key, 0.0), val)
+                    model = u / 2 * np.abs(rest).max() / hmin / ne
+                    if pipe == "ductile":
+                        ratio = max(ratio, se / model)
+                    rows.append({"pipeline": pipe, "dtype": name, "lift": float(t), "h_min": hmin,
+                                 "quality": float(el.quality(rest[None])[0]), "strain_rel_err": se,
+                                 "volume_rel_err": ve, "model": float(model)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m32 = TetMesh(np.array(sliver(10.0) * edge + origin, dtype=np.float32), np.array([[0, 1, 2, 3]]))
     guard = float(m32.points.dtype == np.float64)
     fig = _f32_figure(rows)
-    return Outcome({"float32_rel_strain_err_worst": w32, "float64_rel_strain_err_worst": w64,
+    return Outcome({"thesis_float32_volume_err_worst": worst["thesis_float32_volume"],
+                    "thesis_float32_strain_err_worst": worst["thesis_float32_strain"],
+                    "ductile_float64_strain_err_worst": worst["ductile_float64_strain"],
+                    "ductile_float64_volume_err_worst": worst["ductile_float64_volume"],
                     "error_model_ratio": ratio, "guard_float64_mesh": guard},
-                   {"rows": rows, "edge": edge, "origin": origin.tolist(), "strain": eps0}, fig)
+                   {"worst": worst, "rows": rows, "edge": edge, "origin": origin.tolist(), "strain": eps0,
+                    "note": "numpy.linalg computes float32 input in float64 internally, so ductile's float32 "
+                            "row only rounds the stored B and F; the thesis pipeline is float32 throughout"},
+                   fig)
 
 
 def _f32_figure(rows):
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    for dt, c in (("float32", "C3"), ("float64", "C0")):
-        r = [x for x in rows if x["dtype"] == dt]
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    sty = {("thesis", "float32"): ("C3", "o"), ("ductile", "float32"): ("C1", "s"),
+           ("thesis", "float64"): ("C2", "^"), ("ductile", "float64"): ("C0", "D")}
+    for (pipe, dt), (c, mk) in sty.items():
+        r = [x for x in rows if x["dtype"] == dt and x["pipeline"] == pipe]
         h = np.array([x["h_min"] for x in r])
-        ax.loglog(h, [x["strain_rel_err"] for x in r], "o", color=c, label=f"strain error, {dt}")
-        ax.loglog(h, [x["volume_rel_err"] + 1e-18 for x in r], "x", color=c, label=f"volume error, {dt}")
-        hh = np.geomspace(h.min(), h.max(), 10)
-        ax.loglog(hh, [r[0]["model"] * r[0]["h_min"] / x for x in hh], "--", color=c, lw=0.8,
-                  label=f"model u|x|/(h |eps|), {dt}")
-    ax.axhline(1.0, color="k", lw=0.5)
-    ax.set_xlabel("smallest element height h_min [m] (element 1 m from origin)")
-    ax.set_ylabel("relative error vs exact")
-    ax.set_title("slivers at strain 1e-3: float32 destroys the strain")
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", alpha=0.3)
+        lab = f"{pipe} ({'4x4 inverse, absolute coords' if pipe == 'thesis' else 'edge matrix'}), {dt}"
+        axs[0].loglog(h, [x["strain_rel_err"] + 1e-18 for x in r], mk, color=c, ms=4, label=lab)
+        axs[1].loglog(h, [x["volume_rel_err"] + 1e-18 for x in r], mk, color=c, ms=4, label=lab)
+    for ax, q in zip(axs, ("strain (|eps| = 1e-3)", "rest volume")):
+        ax.axhline(1.0, color="k", lw=0.5)
+        ax.set_xlabel("smallest height h_min [m], 1.2 m from origin")
+        ax.set_ylabel(f"relative error of {q} vs exact")
+        ax.grid(True, which="both", alpha=0.3)
+    axs[0].legend(fontsize=7)
+    fig.suptitle("slivers: the thesis' float32 pipeline destroys strain and volume; float64 edge matrix does not")
     return fig
 
 
