@@ -11,9 +11,9 @@ Each property states its tolerance and why:
 * objectivity: a rigid motion of the world leaves strain, strain rate and
   stress unchanged and rotates the forces (1e-11 relative: F carries
   rounding ~u |p| |B|, |p| |B| <= ~30 for these elements);
-* energy: elastic forces = -dW/dp by central differences (1e-7 relative:
-  truncation (h/L)^2 ~ 1e-10 and rounding u L/h ~ 1e-11, with a margin for
-  the most distorted elements drawn);
+* energy: elastic forces = -dW/dp by central differences (1e-7 relative to
+  |f| + the force of a unit strain: truncation (h/L)^2 ~ 1e-10 and rounding
+  u L/h ~ 1e-11, with a margin for the most distorted elements drawn);
 * beta: beta [m; 1] = I (1e-12: cond of the drawn elements <= 1e3).
 """
 
@@ -30,7 +30,7 @@ from ductile import element as el
 from ductile.material import Material
 from ductile.physics import evaluate
 
-PROFILE = settings(derandomize=True, max_examples=40, deadline=None)
+PROFILE = settings(derandomize=True, database=None, max_examples=40, deadline=None)
 unit = st.floats(-1.0, 1.0, allow_nan=False, allow_infinity=False)
 
 
@@ -131,7 +131,12 @@ def test_elastic_forces_are_minus_energy_gradient(sample):
             xp[0, i, a] += h
             xm[0, i, a] -= h
             g[i, a] = (_W(rest, xp, mat) - _W(rest, xm, mat)) / (2 * h)
-    assert np.abs(es.forces[0] + g).max() <= 1e-7 * np.abs(es.forces[0]).max()
+    # relative to |f| plus the force of a unit strain, (lam + 2 mu) vol |B|: the
+    # truncation error h^2/6 W''' scales with the latter, so an undeformed element
+    # (f = 0 exactly) keeps a meaningful, non-zero tolerance
+    B, vol = el.shape_gradients(rest)
+    unit_force = (mat.lam + 2 * mat.mu) * vol[0] * np.abs(B).max()
+    assert np.abs(es.forces[0] + g).max() <= 1e-7 * (np.abs(es.forces[0]).max() + unit_force)
 
 
 @PROFILE
