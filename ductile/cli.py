@@ -19,6 +19,8 @@ from . import __version__
 COMMAND_MODULES = [
     "ductile.meshing_cli",
     "ductile.oracle",
+    "ductile.run_cli",
+    "ductile.verify_cli",
 ]
 
 

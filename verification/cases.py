@@ -1,0 +1,5 @@
+"""Imports every case module so that they register (order = table order)."""
+
+from . import cases_extremes  # noqa: F401
+from . import cases_static  # noqa: F401
+from . import cases_element  # noqa: F401
