@@ -44,7 +44,10 @@ def read_mesh(path: str | os.PathLike) -> TetMesh:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no such mesh file: {path}")
-    m = meshio.read(path)
+    # For ".msh" meshio first tries the ANSYS reader and print()s its failure
+    # (a blank line on stdout, which would corrupt machine-read output such as
+    # the oracles' JSON); name the gmsh format explicitly.
+    m = meshio.read(path, file_format="gmsh" if path.suffix.lower() == ".msh" else None)
     blocks = [c.data for c in m.cells if c.type == "tetra"]
     if not blocks:
         raise MeshError(f"{path}: no tetrahedra (cell types: {sorted({c.type for c in m.cells})})")

@@ -83,3 +83,10 @@ def test_write_pvd_indexes_the_series(tmp_path):
     assert [float(d.get("timestep")) for d in ds] == times  # written with 17 digits: exact
     with pytest.raises(ValueError, match="same length"):
         write_pvd(tmp_path / "bad.pvd", files, times[:2])
+
+
+def test_read_msh_prints_nothing(capfd):
+    """meshio's format guessing used to print a blank line to stdout for .msh."""
+    read_mesh(MESHES / "bar.msh")
+    out, _ = capfd.readouterr()
+    assert out == ""
