@@ -46,12 +46,12 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import element as el
-from .contact import HalfSpace, Sphere, contact_forces, contact_time_step
+from .contact import HalfSpace, Sphere, area_vectors, contact_forces, contact_time_step
 from .integrate import DEFAULT_SAFETY, INTEGRATORS, drift, kick, stable_time_step
 from .loads import (BodyForce, Condition, Fixed, Gravity, InitialVelocity, PrescribedDisplacement,
-                    PrescribedVelocity, Traction, boundary_node_areas)
+                    PrescribedVelocity, Traction)
 from .material import Material
-from .mesh import TetMesh
+from .mesh import TetMesh, boundary_faces
 from .physics import ElementState, NonFiniteError, evaluate
 from .state import State
 
@@ -85,13 +85,25 @@ class StepTooLargeWarning(UserWarning):
 
 @dataclass
 class _Forces:
-    total: np.ndarray
-    external: np.ndarray
-    contact: np.ndarray
+    total: np.ndarray | None
+    external: np.ndarray | None
+    contact: np.ndarray | None
     per_obstacle: list
     es: ElementState
-    elastic_energy: float
+    vol: np.ndarray
+    material: Material
     viscous_power: float
+    _w: float | None = None
+
+    @property
+    def elastic_energy(self) -> float:
+        """Elastic energy of the evaluated configuration (computed on first use)."""
+        if self._w is None:
+            eps, m = self.es.elastic_strain, self.material
+            tr = np.trace(eps, axis1=1, axis2=2)
+            dens = m.lam / 8.0 * tr**2 + m.mu / 4.0 * (eps * eps).sum(axis=(1, 2))
+            self._w = float(self.vol @ dens)
+        return self._w
 
 
 class Simulation:
@@ -185,10 +197,12 @@ class Simulation:
                 from . import fracture as _fracture
             except ImportError:
                 raise ValueError("fracture is not available in this build (ductile.fracture is missing)") from None
-            self.model = _fracture.FractureModel(self.state, material, self.fracture_params)
+            params = {k: v for k, v in self.fracture_params.items() if k != "enabled"}
+            self.model = _fracture.FractureModel(self.state, material, params)
         self.wall_time = 0.0
         self.max_penetration = 0.0
         self._refresh()
+        self.h = self.dt
         f = self._forces_no_side_effects()
         self._check(f.es, self.state.t)
         self._E0 = self.state.kinetic_energy() + f.elastic_energy
@@ -214,7 +228,11 @@ class Simulation:
             bad = np.flatnonzero(s.mass <= 0)
             raise SimulationError(f"node {int(bad[0])} has no mass ({bad.size} nodes)", None, s.step, s.t)
         self.inv_mass = 1.0 / s.mass
-        self.area = boundary_node_areas(s) if self.contact else None
+        if self.contact:
+            self._bfaces = boundary_faces(s.tets)
+            self.area = area_vectors(s.x, self._bfaces)
+        else:
+            self.area = None
         for c in self.kinematic:
             c.nodes(s)
         self._constraint_arrays()
@@ -271,14 +289,14 @@ class Simulation:
                 e = int(np.flatnonzero(bad)[0])
                 raise SimulationError(f"non-finite {name} in element {e} at step {s.step} (t = {t:.6g} s; "
                                       f"{int(bad.sum())} elements affected): the time step "
-                                      f"{self.dt:.3g} s is probably unstable (bound {self.stable_dt:.3g} s)",
+                                      f"{self.h:.3g} s is probably unstable (bound {self.stable_dt:.3g} s)",
                                       e, s.step, t)
-        J = np.linalg.det(es.F)
+        J = _det3(es.F)
         if np.any(J <= 0):
             e = int(np.argmin(J))
             raise SimulationError(f"element {e} inverted (det F = {J[e]:.3g}) at step {s.step} (t = {t:.6g} s; "
                                   f"{int((J <= 0).sum())} elements inverted): St. Venant-Kirchhoff cannot "
-                                  f"continue; time step {self.dt:.3g} s, bound {self.stable_dt:.3g} s", e, s.step, t)
+                                  f"continue; time step {self.h:.3g} s, bound {self.stable_dt:.3g} s", e, s.step, t)
 
     def _forces(self, t: float, fracture: bool = False) -> _Forces:
         s = self.state
@@ -292,21 +310,22 @@ class Simulation:
             s.plastic_strain = es.plastic_strain
         if fracture and self.model is not None:
             ke0 = s.kinetic_energy()
+            key = (s.n_nodes, s.n_elements)
             events = self.model.step(s, es, step=s.step, t=t) or []
-            if events:
+            self.events.extend(dict(ev) for ev in events)
+            if (s.n_nodes, s.n_elements) != key:
                 self._acc["fracture_kinetic_change"] += s.kinetic_energy() - ke0
-                for ev in events:
-                    self.events.append(dict(ev))
                 self._cached = None
                 self._refresh("fracture")
                 self._call("fracture", {"step": s.step, "t": t, "events": events})
-                es = self.evaluate(plastic_update=False)
+                es = self.evaluate(plastic_update=False)  # forces on the split mesh (eps_p already updated)
                 self._check(es, t)
         fint = el.scatter(es.forces, s.tets, s.n_nodes)
         fext = np.zeros_like(fint)
         for ld in self.loads:
             fext += ld.force(s, t)
         if self.contact:
+            self.area = area_vectors(s.x, self._bfaces)
             fc, per, depth = contact_forces(self.obstacles, s.x, s.v, self.area, s.mass, t, self.dt)
             self.max_penetration = depth
         else:
@@ -315,12 +334,12 @@ class Simulation:
         if not np.isfinite(total).all():
             n = int(np.flatnonzero(~np.isfinite(total).all(axis=1))[0])
             raise SimulationError(f"non-finite force on node {n} at step {s.step} (t = {t:.6g} s)", None, s.step, t)
-        W = float(el.elastic_energy(es.elastic_strain, s.vol, self.material.lam, self.material.mu).sum())
         P = 0.0
-        if es.strain_rate is not None:
-            sv = el.viscous_stress(es.strain_rate, self.material.phi, self.material.psi)
-            P = float(np.einsum("e,eab,eab->", s.vol, sv, es.strain_rate)) / 4.0
-        return _Forces(total, fext, fc, per, es, W, P)
+        if es.strain_rate is not None:  # dissipation rate (vol/4) sigma_v : nu
+            nu, m = es.strain_rate, self.material
+            trn = np.trace(nu, axis1=1, axis2=2)
+            P = float(s.vol @ (m.phi * trn**2 + 2 * m.psi * (nu * nu).sum(axis=(1, 2)))) / 4.0
+        return _Forces(total, fext, fc, per, es, s.vol, self.material, P)
 
     # ---- stepping -----------------------------------------------------------------------
     def _apply_velocity_constraints(self, v: np.ndarray, t_vel: float) -> None:
@@ -355,8 +374,7 @@ class Simulation:
 
     def _forces_no_side_effects(self) -> _Forces:
         es = self.evaluate(plastic_update=False, split=False)
-        W = float(el.elastic_energy(es.elastic_strain, self.state.vol, self.material.lam, self.material.mu).sum())
-        return _Forces(None, None, None, [], es, W, 0.0)
+        return _Forces(None, None, None, [], es, self.state.vol, self.material, 0.0)
 
     def step(self, n: int = 1, dt: float | None = None, record_every: int = 0) -> None:
         """Advance ``n`` steps (of ``dt``, default the current step)."""
@@ -365,6 +383,7 @@ class Simulation:
                            self.state.step % record_every == 0)
 
     def _one_step(self, dt: float, record: bool = False) -> None:
+        self.h = dt
         s = self.state
         t = s.t
         x0, v0 = s.x.copy(), s.v.copy()
@@ -422,14 +441,21 @@ class Simulation:
         dx = x - x0
         acc = self._acc
         acc["external_work"] += float(np.einsum("ij,ij->", fext, dx))
-        if self.contact:
-            acc["contact_work"] += float(np.einsum("ij,ij->", fc, dx))
+        if self.contact:  # mean velocity, as for constraints: stiff penalty impulses
+            acc["contact_work"] += 0.5 * dt * float(np.einsum("ij,ij->", fc, v0 + v))
         if self.kinematic:
+            # Reaction = the force the constraint added, over the step. Its work
+            # uses the mean velocity (v0 + v)/2: exact for the kinetic energy
+            # an impulsive velocity jump (start/end of a ramp) gives a node;
+            # x - x0 would count such a jump twice.
             m = self._cmask
             reaction = s.mass[:, None] * (v - v0) / dt - f_used
-            acc["constraint_work"] += float(np.sum(reaction[m] * dx[m]))
+            acc["constraint_work"] += 0.5 * dt * float(np.sum(reaction[m] * (v0[m] + v[m])))
         if alpha:
-            acc["damping_dissipation"] += alpha * dt * float(np.sum(s.mass * np.einsum("ij,ij->i", v, v)))
+            # only free components: at driven ones the damping force is part of
+            # the reaction, whose work constraint_work already counts
+            vf = np.where(self._cmask, 0.0, v) if self.kinematic else v
+            acc["damping_dissipation"] += alpha * dt * float(np.sum(s.mass[:, None] * vf * vf))
         acc["viscous_dissipation"] += dt * f.viscous_power
         s.x, s.v = x, v
         s.t = t + dt
@@ -509,6 +535,41 @@ class Simulation:
                 bar.close()
         return self
 
+    # ---- saving and continuing ---------------------------------------------------------------
+    def save(self, path) -> None:
+        """Write the state and the energy bookkeeping to ``.npz`` (``state.npz`` of a run)."""
+        extra = {f"energy:{k}": np.float64(v) for k, v in self._acc.items()}
+        extra["energy:E0"] = np.float64(self._E0)
+        for ob in self.obstacles:
+            extra[f"impulse:{ob.name}"] = np.asarray(ob.impulse, dtype=float)
+        self.state.save(path, **extra)
+
+    def restore(self, path) -> "Simulation":
+        """Continue from a saved ``state.npz`` of the same scene (state, time, energies, impulses)."""
+        from .state import load_state
+
+        st = load_state(path)
+        missing = [c._mask_name for c in self.conditions if c._mask_name not in st.mask_names]
+        if missing:
+            raise ValueError(f"{path}: saved state lacks the node sets {missing} of this simulation")
+        if self.model is not None and (st.n_nodes, st.n_elements) != (self.state.n_nodes, self.state.n_elements):
+            raise ValueError("continuing a fractured state needs the fracture model's topology: not supported")
+        self.state = st
+        for c in self.conditions:
+            c._cache_n = -1
+        ex = getattr(st, "extra", {})
+        for k in self._acc:
+            if f"energy:{k}" in ex:
+                self._acc[k] = float(ex[f"energy:{k}"])
+        if "energy:E0" in ex:
+            self._E0 = float(ex["energy:E0"])
+        for ob in self.obstacles:
+            if f"impulse:{ob.name}" in ex:
+                ob.impulse = np.asarray(ex[f"impulse:{ob.name}"], dtype=float)
+        self._cached = None
+        self._refresh("restore")
+        return self
+
     # ---- convenience -------------------------------------------------------------------------
     def impulses(self) -> dict[str, list[float]]:
         """Impulse each obstacle delivered to the body so far [N s]."""
@@ -537,3 +598,10 @@ def _comp(c: Condition) -> np.ndarray:
     from .loads import components_mask
 
     return components_mask(getattr(c, "components", None))
+
+
+def _det3(F: np.ndarray) -> np.ndarray:
+    """Determinants of a stack of 3x3 matrices by cofactors (faster than LAPACK for tiny blocks)."""
+    return (F[:, 0, 0] * (F[:, 1, 1] * F[:, 2, 2] - F[:, 1, 2] * F[:, 2, 1])
+            - F[:, 0, 1] * (F[:, 1, 0] * F[:, 2, 2] - F[:, 1, 2] * F[:, 2, 0])
+            + F[:, 0, 2] * (F[:, 1, 0] * F[:, 2, 1] - F[:, 1, 1] * F[:, 2, 0]))
