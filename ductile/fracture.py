@@ -75,32 +75,13 @@ def separate_fragments(state: State, topo: Topology, nodes: list[int] | np.ndarr
         ``copies[k]``; the group with the lowest element id keeps the node).
     """
     out: list[tuple[int, list[int]]] = []
+    tets = state.tets
     for v in sorted(set(int(u) for u in nodes)):
-        star = sorted(topo.incident[v])
-        if len(star) < 2:
+        if len(topo.incident[v]) < 2:
             continue
-        parent = {e: e for e in star}
-
-        def find(e: int) -> int:
-            while parent[e] != e:
-                parent[e] = parent[parent[e]]
-                e = parent[e]
-            return e
-
-        for e in star:
-            for key in element_faces(state.tets[e].tolist()):
-                if v in key:
-                    for f in topo.faces[key]:
-                        if f != e:
-                            ra, rb = find(e), find(f)
-                            if ra != rb:
-                                parent[max(ra, rb)] = min(ra, rb)
-        groups: dict[int, list[int]] = {}
-        for e in star:
-            groups.setdefault(find(e), []).append(e)
-        if len(groups) < 2:
+        ordered = topo.star_groups(v, tets)
+        if len(ordered) < 2:
             continue
-        ordered = sorted(groups.values(), key=lambda g: g[0])
         copies = state.add_nodes(np.full(len(ordered) - 1, v)).tolist()
         topo.add_nodes(len(copies))
         if origin is not None:
@@ -117,6 +98,7 @@ def separate_fragments(state: State, topo: Topology, nodes: list[int] | np.ndarr
         state.set_element_nodes(np.array(elems), np.array(new_tets))
         topo.update(changes)
         state.recompute_mass([v] + copies, topo.incident)
+        tets = state.tets
         out.append((v, copies))
     return out
 
@@ -273,6 +255,7 @@ class FractureModel:
             return out
         order = failing[np.lexsort((failing, -vals[failing]))]
         touched: set[int] = set()
+        candidates: set[int] = set()
         n_events = 0
         for i, node in enumerate(order.tolist()):
             if node in touched:
@@ -289,11 +272,12 @@ class FractureModel:
             d = self.fracture_node(state, node, vecs[node], step=step, t=t, eigenvalue=float(vals[node]))
             touched.update(self.last_event.touched_nodes)
             touched.add(node)
+            candidates.update(self.last_event.fragment_candidates)
             if d["status"] == "split":
                 n_events += 1
             out.append(d)
         if n_events:
-            sep = separate_fragments(state, self.topology, sorted(touched), self.origin)
+            sep = separate_fragments(state, self.topology, sorted(candidates), self.origin)
             if sep:
                 if self.check_topology:
                     self.topology.check_against_rebuild(state.tets, state.n_nodes)

@@ -100,6 +100,11 @@ class Event:
     touched_nodes : list of int
         Every node of an element split, created or moved, plus ``node`` and
         its copy (they wait for the next force evaluation).
+    fragment_candidates : list of int
+        The nodes of the elements moved to the copy, plus ``node`` and the
+        copy: the only nodes whose elements can have fallen into several
+        face-connected groups (bisection keeps every node's star
+        face-connected), i.e. what the fragment pass must look at.
     kinetic_energy_change : float
         Lumped kinetic energy after minus before [J] (the lumped masses change).
     """
@@ -120,6 +125,7 @@ class Event:
     crack_faces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
     touched_nodes: list[int] = field(default_factory=list)
     kinetic_energy_change: float = 0.0
+    fragment_candidates: list[int] = field(default_factory=list)
     signs: dict[int, int] = field(default_factory=dict, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -419,10 +425,13 @@ def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap
     state.recompute_mass(touched_sorted, topo.incident)
     ke_after = 0.5 * float(np.sum(state.mass[touched_sorted]
                                   * np.einsum("ij,ij->i", state.v[touched_sorted], state.v[touched_sorted])))
+    cand = {node, copy}
+    for e in plan.moved:
+        cand.update(plan.tets[e])
     n_cut = len(plan.cuts)
     reason = (f"{n_cut} cut edge{'s' if n_cut != 1 else ''} bisected, node {node} replicated as {copy}, "
               f"{len(plan.moved)} element{'s' if len(plan.moved) != 1 else ''} moved to the copy")
     return Event("split", reason, node, nrm, copy=copy, new_nodes=new_nodes, edge_a=ea, edge_b=eb, edge_s=es,
                  elements_split=plan.split, elements_created=list(plan.new_ids), elements_moved=plan.moved,
                  snapped=snapped, crack_faces=np.array(plan.crack, dtype=np.int64).reshape(-1, 3),
-                 touched_nodes=touched_sorted, kinetic_energy_change=ke_after - ke_before, signs=sign)
+                 touched_nodes=touched_sorted, fragment_candidates=sorted(cand), kinetic_energy_change=ke_after - ke_before, signs=sign)

@@ -50,6 +50,12 @@ def element_faces(tet: Sequence[int]) -> list[FaceKey]:
     return [face_key(t1, t2, t3), face_key(t0, t2, t3), face_key(t0, t1, t3), face_key(t0, t1, t2)]
 
 
+def _face_set(tet: Sequence[int]) -> tuple[FaceKey, FaceKey, FaceKey, FaceKey]:
+    """The four face keys of a tetrahedron in no particular order (fast path)."""
+    a, b, c, d = sorted(tet)
+    return ((b, c, d), (a, c, d), (a, b, d), (a, b, c))
+
+
 class Topology:
     """Node-to-element incidence and face-to-element map, updated locally.
 
@@ -97,8 +103,8 @@ class Topology:
 
     def _unlink(self, e: int, tet: Sequence[int]) -> None:
         for v in tet:
-            self.incident[int(v)].discard(e)
-        for key in element_faces(tet):
+            self.incident[v].discard(e)
+        for key in _face_set(tet):
             s = self.faces.get(key)
             if s is not None:
                 s.discard(e)
@@ -107,8 +113,8 @@ class Topology:
 
     def _link(self, e: int, tet: Sequence[int]) -> list[FaceKey]:
         for v in tet:
-            self.incident[int(v)].add(e)
-        keys = element_faces(tet)
+            self.incident[v].add(e)
+        keys = _face_set(tet)
         for key in keys:
             self.faces.setdefault(key, set()).add(e)
         return keys
@@ -131,10 +137,37 @@ class Topology:
                 self._unlink(e, old)
         touched: list[FaceKey] = []
         for e, _, new in changes:
-            touched += self._link(e, new)
+            touched.extend(self._link(e, new))
         for key in touched:
             if len(self.faces[key]) > 2:
                 raise TopologyError(f"face {list(key)} is shared by {len(self.faces[key])} elements")
+
+    def star_groups(self, node: int, tets: np.ndarray) -> list[list[int]]:
+        """Elements at ``node`` grouped by connection through faces that contain ``node``.
+
+        Groups are sorted by their lowest element; each group is sorted.
+        """
+        star = self.incident[node]
+        seen: set[int] = set()
+        groups = []
+        faces = self.faces
+        for start in sorted(star):
+            if start in seen:
+                continue
+            seen.add(start)
+            group = [start]
+            stack = [start]
+            while stack:
+                e = stack.pop()
+                o = [u for u in tets[e].tolist() if u != node]
+                for i, j in ((0, 1), (0, 2), (1, 2)):
+                    for f in faces[face_key(node, o[i], o[j])]:
+                        if f not in seen:
+                            seen.add(f)
+                            group.append(f)
+                            stack.append(f)
+            groups.append(sorted(group))
+        return groups
 
     def star(self, node: int) -> list[int]:
         """Elements using ``node``, sorted."""

@@ -80,7 +80,7 @@ def run_sequence(mesh_name, seed, params, events, fragment_pass=True):
                 <= 1e-12 * before["kinetic_energy"]
             if fragment_pass:
                 before = after
-                separate_fragments(state, topo, ev.touched_nodes, model.origin)
+                separate_fragments(state, topo, ev.fragment_candidates, model.origin)
                 assert_conserved(before, totals(state), state)
                 assert_mesh_valid(state, topo)
                 assert_fragments_separate(state)
