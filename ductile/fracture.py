@@ -170,7 +170,11 @@ class FractureModel:
     events : list of dict
         Every event so far (the event log).
     last_separation : (n,) array
-        Largest separation eigenvalue per node at the last :meth:`step`.
+        Largest separation eigenvalue per node at the last :meth:`step`
+        (nodes created during that step get 0: they are evaluated next step).
+        For VTU output (``separation_eigenvalue``).
+    last_normals : (n, 3) array
+        The corresponding unit eigenvectors (world space).
     on_event : list of callables
         Called with each event dict as it happens (Python API hook).
     origin : list of int
@@ -276,6 +280,7 @@ class FractureModel:
             if d["status"] == "split":
                 n_events += 1
             out.append(d)
+        self._pad_fields(state)
         if n_events:
             sep = separate_fragments(state, self.topology, sorted(candidates), self.origin)
             if sep:
@@ -286,7 +291,15 @@ class FractureModel:
                       "reason": f"{len(sep)} nodes joined pieces that share no face; replicated once per piece"}
                 self._log(fd)
                 out.append(fd)
+            self._pad_fields(state)
         return out
+
+    def _pad_fields(self, state: State) -> None:
+        """Extend the per-node detection fields to nodes created this step (value 0 until the next evaluation)."""
+        k = state.n_nodes - len(self.last_separation)
+        if k > 0:
+            self.last_separation = np.concatenate([self.last_separation, np.zeros(k)])
+            self.last_normals = np.concatenate([self.last_normals, np.zeros((k, 3))])
 
     def fragments(self, state: State) -> dict[str, np.ndarray]:
         """Fragment id per element and per-fragment mass, volume, centre of mass, momentum."""
