@@ -18,6 +18,9 @@ from . import __version__
 #: Modules that contribute subcommands (each has ``register(subparsers)``).
 COMMAND_MODULES = [
     "ductile.meshing_cli",
+    "ductile.oracle",
+    "ductile.run_cli",
+    "ductile.verify_cli",
 ]
 
 
