@@ -139,3 +139,35 @@ def test_bad_input_says_what_and_where(patch, msg):
     with pytest.raises(OracleInputError) as e:
         fracture_oracle(data)
     assert msg in str(e.value)
+
+
+def _cli(stdin, *args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "ductile", "oracle", "fracture", *args], input=stdin,
+                          capture_output=True, text=True, cwd=Path(__file__).resolve().parent.parent)
+
+
+def test_cli_output_equals_function_and_validates(tmp_path):
+    data = {**TWO_TETS, "node": 0, "normal": [2.0, -1.0, -1.0], "snap": 0.05}
+    f = tmp_path / "in.json"
+    f.write_text(json.dumps(data))
+    out = _cli(None, str(f))
+    assert out.returncode == 0, out.stderr
+    got = json.loads(out.stdout)
+    validate(got, schema("output"))
+    assert got == fracture_oracle(json.loads(json.dumps(data)))
+    # two cut edges in the shared face: A -> 3 tets, B -> 3 tets; 2 edge nodes + 1 copy
+    assert len(got["tets"]) == 6 and len(got["points"]) == 8
+
+
+@pytest.mark.parametrize("stdin, msg", [
+    ("{not json", ""),
+    (json.dumps({**ONE_TET, "node": 0}), "missing key 'normal'"),
+    (json.dumps({**ONE_TET, "node": 0, "normal": [1, 0, 0], "snap": -0.1}), "snap"),
+])
+def test_cli_bad_input_one_line_exit_2(stdin, msg):
+    out = _cli(stdin, "-")
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and msg in out.stderr
