@@ -143,3 +143,54 @@ def l2_error(problem: SVKProblem, u_nodal: np.ndarray, exact: Callable[[np.ndarr
         return dot(e, e)
 
     return float(np.sqrt(asm(err, problem.basis, uh=uh))), float(np.sqrt(asm(nrm, problem.basis)))
+
+
+def l2_diff(problem: SVKProblem, a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """``(||a - b||_L2, ||b||_L2)`` of two nodal P1 fields ``(n, 3)`` (consistent mass matrix)."""
+    from skfem import BilinearForm as _BF
+
+    M = asm(_BF(lambda u, v, w: dot(u, v)), problem.basis)
+
+    def dof(x):
+        d = np.zeros(problem.basis.N)
+        for c in range(3):
+            d[problem.basis.nodal_dofs[c]] = x[:, c]
+        return d
+
+    da, db = dof(a), dof(b)
+    e = da - db
+    return float(np.sqrt(e @ (M @ e))), float(np.sqrt(db @ (M @ db)))
+
+
+def linear_omega_max(points, tets, lam: float, mu: float, rho: float, fixed_nodes: np.ndarray) -> float:
+    """Largest angular frequency of small-strain elasticity with lumped masses (fixed nodes removed).
+
+    Linear elasticity stiffness from scikit-fem (``sym_grad`` forms), lumped mass
+    ``rho vol / 4`` per node; the largest eigenvalue of ``M^-1/2 K M^-1/2`` by
+    ARPACK. The explicit central-difference / symplectic-Euler step is stable
+    for ``dt < 2 / omega_max``.
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import eigsh
+    from skfem.helpers import sym_grad
+
+    mesh = MeshTet(np.asarray(points, dtype=float).T.copy(), np.asarray(tets).T.copy())
+    basis = Basis(mesh, ElementVector(ElementTetP1()), intorder=1)
+
+    @BilinearForm
+    def k(u, v, w):
+        eu, ev = sym_grad(u), sym_grad(v)
+        return lam * trace(eu) * trace(ev) + 2 * mu * ddot(eu, ev)
+
+    K = asm(k, basis)
+    x = np.asarray(points, dtype=float)[np.asarray(tets)]
+    vol = np.abs(np.linalg.det(np.swapaxes(x[:, 1:] - x[:, :1], 1, 2))) / 6
+    mass = np.bincount(np.asarray(tets).ravel(), weights=np.repeat(rho * vol / 4, 4), minlength=len(points))
+    md = np.zeros(basis.N)
+    for c in range(3):
+        md[basis.nodal_dofs[c]] = mass
+    free = np.setdiff1d(np.arange(basis.N), basis.nodal_dofs[:, np.asarray(fixed_nodes)].ravel())
+    s = sp.diags(1 / np.sqrt(md[free]))
+    A = s @ K[free][:, free] @ s
+    w = eigsh(A, k=1, which="LA", return_eigenvectors=False, tol=1e-8)
+    return float(np.sqrt(w[0]))
