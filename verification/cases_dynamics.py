@@ -127,3 +127,55 @@ def frequency_convergence(ctx: Context) -> Outcome:
                         "fundamental frequency, lambda = 0 bar with roller end")
     return Outcome({"rate_deviation": abs(k - 2), "finest_rel_err": float(E[-1]), "levels": float(len(rows))},
                    {"rate": k, "exact_frequency": f_ex, "levels": rows}, fig)
+
+
+@case("glass_cfl", "real glass (E = 70 GPa): default step stable, CFL estimate vs the true limit 2/omega_max",
+      checks=[Check("default_over_critical", 1.0, "the default step (C = 0.5 h_min / c) must lie below the true "
+                    "limit 2 / omega_max (scikit-fem stiffness, lumped mass, ARPACK)"),
+              Check("default_over_critical_min", 0.1, "and not be needlessly small: the CFL estimate with "
+                    "C = 0.5 is within a factor 10 of the limit (mesh-dependent constant)", op=">="),
+              Check("stable_at_0.95_critical", 1.0, "a run at 0.95 x the true limit stays finite with energy "
+                    "within 1% (1 = yes): the eigenvalue bound is sharp for the linearised problem", op=">="),
+              Check("blowup_detected_at_1.05_critical", 1.0, "a run at 1.05 x the limit grows by ~1.9x per step "
+                    "and must stop with SimulationError naming step and element (1 = yes)", op=">="),
+              ], quick=True)
+def glass_cfl(ctx: Context) -> Outcome:
+    mesh = committed_mesh("bar.msh")
+    mat = preset("glass")
+    fixed = mesh.node_sets["xmin"]
+    om = linear_omega_max(mesh.points, mesh.tets, mat.lam, mat.mu, mat.density, fixed)
+    dt_crit = 2.0 / om
+    c = math.sqrt(mat.young / mat.density)
+    v0 = 1e-6 * c
+
+    def make(dt):
+        return Simulation(mesh, mat, dt=dt, viscosity=False, conditions=[
+            Fixed(Group("xmin")),
+            InitialVelocity(Box((-1, -1, -1), (2, 2, 2)), function=lambda X: np.stack(
+                [v0 * np.sin(0.5 * np.pi * X[:, 0]), 0.3 * v0 * np.sin(np.pi * X[:, 0]), 0 * X[:, 0]], axis=1))])
+
+    sim = make(None)
+    dt_def = sim.dt
+    n = 600 if ctx.quick else 3000
+    e0 = sim.state.kinetic_energy() + sim.energy()["elastic"]
+    sim.step(n)
+    e1 = sim.state.kinetic_energy() + sim.energy()["elastic"]
+    default_drift = abs(e1 - e0) / e0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s95 = make(0.95 * dt_crit)
+        s95.step(n)
+        e95 = s95.state.kinetic_energy() + s95.energy()["elastic"]
+        stable = float(np.isfinite(s95.state.x).all() and abs(e95 - e0) / e0 < 1e-2)
+        s105 = make(1.05 * dt_crit)
+        detected, msg, at = 0.0, "", None
+        try:
+            s105.step(n)
+        except SimulationError as err:
+            detected = float(err.step is not None and "step" in str(err) and "element" in str(err))
+            msg, at = str(err), err.step
+    return Outcome({"default_over_critical": dt_def / dt_crit, "default_over_critical_min": dt_def / dt_crit,
+                    "stable_at_0.95_critical": stable, "blowup_detected_at_1.05_critical": detected},
+                   {"omega_max": om, "dt_critical": dt_crit, "dt_default": dt_def, "bounds": sim.bounds,
+                    "default_run_steps": n, "default_run_energy_rel_change": default_drift,
+                    "blowup_step": at, "blowup_message": msg, "young": mat.young, "wave_speed": mat.wave_speed})
