@@ -3,7 +3,7 @@
 Random deformation gradients near the identity (strains up to about 0.7),
 random deviatoric previous plastic strains, random limits. Rounding bounds:
 every quantity is a handful of float64 operations on numbers of size
-``S = |eps| + |eps_p| + gamma1 + gamma2``, so errors are a few units of
+``S = sum|eps_ij| + sum|eps_p,ij| + gamma1 + gamma2``, so errors are a few units of
 ``1e-16 S``; the bounds below use ``1e-14 S`` (a margin of about 1e1-1e2).
 """
 
@@ -18,7 +18,9 @@ from ductile.plasticity import deviator, frobenius, plastic_update
 
 finite = st.floats(-0.3, 0.3, allow_nan=False, allow_infinity=False)
 mats = arrays(np.float64, (3, 3), elements=finite)
-limit = st.floats(0.0, 0.2, allow_nan=False)
+# limits: exactly 0 (brittle) or physical sizes; below ~1e-150 the test's own
+# norms of the capped result would square into subnormals and lose digits
+limit = st.one_of(st.just(0.0), st.floats(1e-8, 0.2, allow_nan=False))
 SETTINGS = settings(max_examples=300, deadline=None)
 
 
@@ -27,7 +29,8 @@ def case(Fd, P, g1, g2, p_scale):
     assume(np.linalg.det(F[0]) > 0.2)  # a physical, non-inverted deformation
     eps = strain(F)
     eps_p = deviator(0.5 * (P + P.T))[None] * p_scale
-    S = frobenius(eps)[0] + frobenius(eps_p)[0] + g1 + g2
+    # sums of absolute values, not norms: squaring tiny entries would underflow
+    S = np.abs(eps).sum() + np.abs(eps_p).sum() + g1 + g2 + 1e-300
     return eps, eps_p, S
 
 
@@ -64,7 +67,7 @@ def test_below_cap_returns_to_yield_surface_and_is_idempotent(Fd, P, p_scale, r,
     """Regime: yields, trial below the cap (gamma2 = c |trial|, c > 1)."""
     eps, eps_p, dev, nd, g1, trial = yielding_case(Fd, P, p_scale, r)
     g2 = c * frobenius(trial)[0]
-    S = frobenius(eps)[0] + frobenius(eps_p)[0] + g1 + g2
+    S = np.abs(eps).sum() + np.abs(eps_p).sum() + g1 + g2
     out = plastic_update(eps, eps_p, g1, g2)
     # back on the yield surface: |dev(eps - eps_p_new)| = gamma1
     assert abs(frobenius(deviator(eps - out))[0] - g1) <= 1e-14 * S
@@ -82,7 +85,7 @@ def test_on_cap_stays_on_cap_and_follows_formula(Fd, P, p_scale, r, c):
     eps, eps_p, dev, nd, g1, trial = yielding_case(Fd, P, p_scale, r)
     nt = frobenius(trial)[0]
     g2 = c * nt
-    S = frobenius(eps)[0] + frobenius(eps_p)[0] + g1 + nt
+    S = np.abs(eps).sum() + np.abs(eps_p).sum() + g1 + nt
     out = plastic_update(eps, eps_p, g1, g2)
     assert abs(frobenius(out)[0] - g2) <= 1e-14 * S
     # the cap only rescales the trial: out = trial * gamma2 / |trial|
