@@ -138,6 +138,10 @@ class Condition:
         self._mask_name = mask_name
         self._cache_n = -1
 
+    def active(self, t: float) -> bool:
+        """Whether the condition acts at time ``t`` (kinematic ones stop at ``until``)."""
+        return t < getattr(self, "until", float("inf"))
+
     def nodes(self, state) -> np.ndarray:
         """Node indices of the set, re-derived from the mask when the mesh grew."""
         if self._cache_n != state.n_nodes or self._cache_idx is None:
@@ -155,9 +159,15 @@ def _vec(value: Sequence[float] | float, what: str) -> np.ndarray:
 
 @dataclass
 class Fixed(Condition):
-    """Velocity zero on the chosen components (a roller when only some)."""
+    """Velocity zero on the chosen components (a roller when only some).
+
+    Kinematic conditions (this, :class:`PrescribedVelocity`,
+    :class:`PrescribedDisplacement`) act while ``t < until`` and release
+    their nodes from then on (default: never).
+    """
 
     components: Sequence[str] | None = None
+    until: float = float("inf")
 
     kinematic = True
 
@@ -181,6 +191,8 @@ class PrescribedVelocity(Condition):
     ramp_time: float = 0.0
     components: Sequence[str] | None = None
     function: Callable[[float], np.ndarray] | None = None
+
+    until: float = float("inf")
 
     kinematic = True
 
@@ -218,6 +230,8 @@ class PrescribedDisplacement(Condition):
     components: Sequence[str] | None = None
     function: Callable[[float], np.ndarray] | None = None
     derivative: Callable[[float], np.ndarray] | None = None
+
+    until: float = float("inf")
 
     kinematic = True
 

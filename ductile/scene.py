@@ -248,14 +248,14 @@ def _nodes(ctx, path, v):
 
 _SINE = _sub({"axis": _choice("x", "y", "z"), "wavenumber": _num, "origin": _num}, ("wavenumber",))
 _BC_KEYS = {
-    "fixed": {"components"},
-    "velocity": {"value", "ramp_time", "components"},
-    "displacement": {"value", "ramp_time", "frequency", "components"},
+    "fixed": {"components", "until"},
+    "velocity": {"value", "ramp_time", "components", "until"},
+    "displacement": {"value", "ramp_time", "frequency", "components", "until"},
     "initial_velocity": {"value", "sine"},
     "traction": {"value", "ramp_time"},
 }
 _BC = {"name": _str, "type": _choice(*_BC_KEYS), "nodes": _nodes, "components": _components, "value": _vec3,
-       "ramp_time": _nonneg, "frequency": _nonneg, "sine": _SINE}
+       "ramp_time": _nonneg, "frequency": _nonneg, "sine": _SINE, "until": _nonneg}
 
 
 def _bc(ctx, path, v):
@@ -499,15 +499,17 @@ def build_simulation(scene: Scene, mesh=None, **overrides: Any):
         kind = b["type"]
         try:
             if kind == "fixed":
-                conds.append(loads.Fixed(sel, name, components=b.get("components")))
+                conds.append(loads.Fixed(sel, name, components=b.get("components"), until=b.get("until", math.inf)))
             elif kind == "velocity":
                 conds.append(loads.PrescribedVelocity(sel, name, value=b["value"], ramp_time=b.get("ramp_time", 0.0),
-                                                      components=b.get("components")))
+                                                      components=b.get("components"),
+                                                      until=b.get("until", math.inf)))
             elif kind == "displacement":
                 conds.append(loads.PrescribedDisplacement(sel, name, value=b["value"],
                                                           ramp_time=b.get("ramp_time", 0.0),
                                                           frequency=b.get("frequency", 0.0),
-                                                          components=b.get("components")))
+                                                          components=b.get("components"),
+                                                          until=b.get("until", math.inf)))
             elif kind == "initial_velocity":
                 conds.append(loads.InitialVelocity(sel, name, value=b.get("value", [0.0, 0.0, 0.0]),
                                                    sine=b.get("sine")))

@@ -161,6 +161,7 @@ class Simulation:
         self.state = State(mesh, material.density)
         self.conditions = list(conditions)
         self.kinematic = [c for c in self.conditions if getattr(c, "kinematic", False)]
+        self._step_kinematic = list(self.kinematic)
         self.tractions = [c for c in self.conditions if isinstance(c, Traction)]
         self.loads: list = list(body_forces) + self.tractions
         if gravity is not None:
@@ -219,11 +220,21 @@ class Simulation:
         self._constraint_arrays()
         self.update_dt(reason)
 
-    def _constraint_arrays(self) -> None:
+    def _constraint_arrays(self, t: float | None = None) -> None:
         n = self.state.n_nodes
+        t = self.state.t if t is None else t
         self._cmask = np.zeros((n, 3), dtype=bool)
+        self._cmask_key = (n, tuple(c.active(t) for c in self.kinematic))
         for c in self.kinematic:
-            self._cmask[np.ix_(c.nodes(self.state), np.flatnonzero(_comp(c)))] = True
+            if c.active(t):
+                self._cmask[np.ix_(c.nodes(self.state), np.flatnonzero(_comp(c)))] = True
+
+    def _active_kinematic(self, t: float) -> list:
+        """Kinematic conditions acting in the step that starts at ``t`` (``until`` releases)."""
+        act = [c for c in self.kinematic if c.active(t)]
+        if self._cmask_key != (self.state.n_nodes, tuple(c.active(t) for c in self.kinematic)):
+            self._constraint_arrays(t)
+        return act
 
     def update_dt(self, reason: str = "frame") -> float:
         """Re-evaluate the stable bound and choose the step (returns it)."""
@@ -323,7 +334,7 @@ class Simulation:
 
     # ---- stepping -----------------------------------------------------------------------
     def _apply_velocity_constraints(self, v: np.ndarray, t_vel: float) -> None:
-        for c in self.kinematic:
+        for c in self._step_kinematic:
             if isinstance(c, PrescribedDisplacement):
                 continue
             idx, comp = c.nodes(self.state), np.flatnonzero(_comp(c))
@@ -332,7 +343,7 @@ class Simulation:
     def _apply_displacement_constraints(self, x_old: np.ndarray, x_new: np.ndarray, v: np.ndarray,
                                         t_new: float, dt: float) -> None:
         X = self.state.rest
-        for c in self.kinematic:
+        for c in self._step_kinematic:
             if not isinstance(c, PrescribedDisplacement):
                 continue
             idx, comp = c.nodes(self.state), np.flatnonzero(_comp(c))
@@ -366,6 +377,7 @@ class Simulation:
     def _one_step(self, dt: float, record: bool = False) -> None:
         s = self.state
         t = s.t
+        self._step_kinematic = self._active_kinematic(t)
         x0, v0 = s.x.copy(), s.v.copy()
         alpha = self.damping
         if self.integrator == "euler":
@@ -402,7 +414,7 @@ class Simulation:
             x, vh = s.x.copy(), s.v.copy()
             v = kick(vh, f1.total, self.inv_mass, 0.5 * dt, alpha)
             self._apply_velocity_constraints(v, t + dt)
-            for c in self.kinematic:
+            for c in self._step_kinematic:
                 if isinstance(c, PrescribedDisplacement):
                     idx, comp = c.nodes(s), np.flatnonzero(_comp(c))
                     v[np.ix_(idx, comp)] = c.velocity(t + dt)[comp]
@@ -423,7 +435,7 @@ class Simulation:
         acc["external_work"] += float(np.einsum("ij,ij->", fext, dx))
         if self.contact:
             acc["contact_work"] += float(np.einsum("ij,ij->", fc, dx))
-        if self.kinematic:
+        if self._step_kinematic:
             m = self._cmask
             reaction = s.mass[:, None] * (v - v0) / dt - f_used
             acc["constraint_work"] += float(np.sum(reaction[m] * dx[m]))
