@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["deviator", "frobenius", "plastic_update", "uniaxial_tension", "released_stretch"]
+__all__ = ["deviator", "frobenius", "plastic_update", "uniaxial_tension", "released_stretch", "plastic_summary"]
 
 _I3 = np.eye(3)
 
@@ -120,3 +120,38 @@ def uniaxial_tension(stretch: np.ndarray | float, lam: float, mu: float, gamma1:
 def released_stretch(a: np.ndarray | float) -> np.ndarray:
     """Axial stretch of the stress-free state ``F^T F = I + a N`` (uniaxial plastic strain ``a N``)."""
     return np.sqrt(1.0 + 2.0 * np.asarray(a, dtype=float) / np.sqrt(6.0))
+
+
+def plastic_summary(eps_p: np.ndarray, vol: np.ndarray, gamma2: float) -> dict:
+    """Numbers that describe a plastic state, for ``summary.json``.
+
+    Parameters
+    ----------
+    eps_p : (m, 3, 3) array
+        Plastic strain per element.
+    vol : (m,) array
+        Rest volumes (weights of the mean).
+    gamma2 : float
+        Plastic limit (an element counts as capped at ``|eps_p| >= gamma2 (1 - 1e-12)``).
+
+    Returns
+    -------
+    dict
+        ``elements``, ``yielded_elements`` (``eps_p != 0``), ``capped_elements``,
+        ``max_norm`` and volume-weighted ``mean_norm`` of ``|eps_p|_F``,
+        ``max_abs_trace`` (0 to rounding: the update is deviatoric), and
+        ``max_element`` (index of the largest ``|eps_p|``, or None).
+    """
+    eps_p = np.asarray(eps_p, dtype=float)
+    vol = np.asarray(vol, dtype=float)
+    n = frobenius(eps_p)
+    m = len(n)
+    return {
+        "elements": int(m),
+        "yielded_elements": int(np.count_nonzero(np.any(eps_p != 0, axis=(1, 2)))) if m else 0,
+        "capped_elements": int(np.count_nonzero(n >= gamma2 * (1 - 1e-12))) if (m and gamma2 > 0) else 0,
+        "max_norm": float(n.max()) if m else 0.0,
+        "mean_norm": float(np.sum(n * vol) / np.sum(vol)) if m and np.sum(vol) > 0 else 0.0,
+        "max_abs_trace": float(np.abs(np.trace(eps_p, axis1=1, axis2=2)).max()) if m else 0.0,
+        "max_element": int(np.argmax(n)) if m else None,
+    }

@@ -170,6 +170,7 @@ class RunDirectory:
     def finish(self, sim, status: str = "ok", error: str | None = None) -> dict:
         """Write the ``.pvd``, ``state.npz``, ``summary.json``, energy files and pictures."""
         from .io import write_pvd
+        from .plasticity import plastic_summary
 
         if self.vtu and self.files:
             write_pvd(self.path / "run.pvd", self.files, self.times[: len(self.files)])
@@ -210,6 +211,8 @@ class RunDirectory:
             "events": sim.events,
             "impulses": sim.impulses(),
             "max_penetration": sim.max_penetration,
+            "plastic_strain": (plastic_summary(sim.state.plastic_strain, sim.state.vol, sim.material.plastic_limit)
+                               if sim.plasticity else None),
             "warnings": sim.warnings,
             "files": sorted(str(p.relative_to(self.path)) for p in self.path.rglob("*") if p.is_file())
             + ["summary.json"],
