@@ -174,6 +174,7 @@ class Simulation:
         self.state = State(mesh, material.density)
         self.conditions = list(conditions)
         self.kinematic = [c for c in self.conditions if getattr(c, "kinematic", False)]
+        self._step_kinematic = list(self.kinematic)
         self.tractions = [c for c in self.conditions if isinstance(c, Traction)]
         self.loads: list = list(body_forces) + self.tractions
         if gravity is not None:
@@ -238,11 +239,21 @@ class Simulation:
         self._constraint_arrays()
         self.update_dt(reason)
 
-    def _constraint_arrays(self) -> None:
+    def _constraint_arrays(self, t: float | None = None) -> None:
         n = self.state.n_nodes
+        t = self.state.t if t is None else t
         self._cmask = np.zeros((n, 3), dtype=bool)
+        self._cmask_key = (n, tuple(c.active(t) for c in self.kinematic))
         for c in self.kinematic:
-            self._cmask[np.ix_(c.nodes(self.state), np.flatnonzero(_comp(c)))] = True
+            if c.active(t):
+                self._cmask[np.ix_(c.nodes(self.state), np.flatnonzero(_comp(c)))] = True
+
+    def _active_kinematic(self, t: float) -> list:
+        """Kinematic conditions acting in the step that starts at ``t`` (``until`` releases)."""
+        act = [c for c in self.kinematic if c.active(t)]
+        if self._cmask_key != (self.state.n_nodes, tuple(c.active(t) for c in self.kinematic)):
+            self._constraint_arrays(t)
+        return act
 
     def update_dt(self, reason: str = "frame") -> float:
         """Re-evaluate the stable bound and choose the step (returns it)."""
@@ -343,7 +354,7 @@ class Simulation:
 
     # ---- stepping -----------------------------------------------------------------------
     def _apply_velocity_constraints(self, v: np.ndarray, t_vel: float) -> None:
-        for c in self.kinematic:
+        for c in self._step_kinematic:
             if isinstance(c, PrescribedDisplacement):
                 continue
             idx, comp = c.nodes(self.state), np.flatnonzero(_comp(c))
@@ -352,7 +363,7 @@ class Simulation:
     def _apply_displacement_constraints(self, x_old: np.ndarray, x_new: np.ndarray, v: np.ndarray,
                                         t_new: float, dt: float) -> None:
         X = self.state.rest
-        for c in self.kinematic:
+        for c in self._step_kinematic:
             if not isinstance(c, PrescribedDisplacement):
                 continue
             idx, comp = c.nodes(self.state), np.flatnonzero(_comp(c))
@@ -386,6 +397,7 @@ class Simulation:
         self.h = dt
         s = self.state
         t = s.t
+        self._step_kinematic = self._active_kinematic(t)
         x0, v0 = s.x.copy(), s.v.copy()
         alpha = self.damping
         if self.integrator == "euler":
@@ -422,7 +434,7 @@ class Simulation:
             x, vh = s.x.copy(), s.v.copy()
             v = kick(vh, f1.total, self.inv_mass, 0.5 * dt, alpha)
             self._apply_velocity_constraints(v, t + dt)
-            for c in self.kinematic:
+            for c in self._step_kinematic:
                 if isinstance(c, PrescribedDisplacement):
                     idx, comp = c.nodes(s), np.flatnonzero(_comp(c))
                     v[np.ix_(idx, comp)] = c.velocity(t + dt)[comp]
@@ -443,7 +455,7 @@ class Simulation:
         acc["external_work"] += float(np.einsum("ij,ij->", fext, dx))
         if self.contact:  # mean velocity, as for constraints: stiff penalty impulses
             acc["contact_work"] += 0.5 * dt * float(np.einsum("ij,ij->", fc, v0 + v))
-        if self.kinematic:
+        if self._step_kinematic:
             # Reaction = the force the constraint added, over the step. Its work
             # uses the mean velocity (v0 + v)/2: exact for the kinetic energy
             # an impulsive velocity jump (start/end of a ramp) gives a node;
@@ -454,7 +466,7 @@ class Simulation:
         if alpha:
             # only free components: at driven ones the damping force is part of
             # the reaction, whose work constraint_work already counts
-            vf = np.where(self._cmask, 0.0, v) if self.kinematic else v
+            vf = np.where(self._cmask, 0.0, v) if self._step_kinematic else v
             acc["damping_dissipation"] += alpha * dt * float(np.sum(s.mass[:, None] * vf * vf))
         acc["viscous_dissipation"] += dt * f.viscous_power
         s.x, s.v = x, v
