@@ -4,3 +4,4 @@ from . import cases_extremes  # noqa: F401
 from . import cases_static  # noqa: F401
 from . import cases_element  # noqa: F401
 from . import cases_fracture_onset  # noqa: F401
+from . import cases_thesis  # noqa: F401
