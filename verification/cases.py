@@ -1,0 +1,9 @@
+"""Imports every case module so that they register (order = table order)."""
+
+from . import cases_extremes  # noqa: F401
+from . import cases_static  # noqa: F401
+from . import cases_element  # noqa: F401
+from . import cases_dynamics  # noqa: F401
+from . import cases_mms  # noqa: F401
+from . import cases_fracture_onset  # noqa: F401
+from . import cases_thesis  # noqa: F401
