@@ -107,3 +107,21 @@ def test_restore_continues_a_run_bit_for_bit(tmp_path):
     assert b.state.t == a.state.t and b.state.step == a.state.step
     assert np.array_equal(b.state.x, a.state.x) and np.array_equal(b.state.v, a.state.v)
     assert b.energy()["constraint_work"] == a.energy()["constraint_work"]
+
+
+@pytest.mark.slow
+def test_bar_break_breaks_into_fragments(tmp_path):
+    # The fracture scene end to end: the grips tear the bar (at least two
+    # fragments), the split events are in summary.json, no frame holds NaN.
+    pytest.importorskip("ductile.fracture")
+    out = tmp_path / "bb"
+    r = subprocess.run(RUN + ["bar_break", "-o", str(out), "--quiet"], capture_output=True, text=True, timeout=1800)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert sum(1 for e in s["events"] if e.get("status") == "split") > 0
+    from ductile.fracture import fragments
+
+    st = load_state(out / "state.npz")
+    assert fragments(st)["count"] >= 2
+    for f in sorted((out / "frames").glob("*.vtu")):
+        assert np.isfinite(meshio.read(f).points).all()
