@@ -42,7 +42,8 @@ def _run(args: argparse.Namespace) -> int:
     if args.integrator:
         over["integrator"] = args.integrator
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore" if args.quiet else "default", StepTooLargeWarning)
+        warnings.simplefilter("ignore" if args.quiet else "always", StepTooLargeWarning)
+        warnings.showwarning = lambda msg, *a, **k: print(f"ductile run: warning: {msg}", file=sys.stderr)
         try:
             sim, summary = run_scene(sc, out, overwrite=args.overwrite, progress=not args.quiet,
                                      duration=args.duration, frames=args.frames, **over)
@@ -53,7 +54,9 @@ def _run(args: argparse.Namespace) -> int:
         print(out)
     else:
         e0, e1 = summary["energies"]["initial"], summary["energies"]["final"]
-        print(f"{sc.name}: {summary['steps']} steps of {summary['dt']:.3g} s ({sim.bounds['limiting']} bound), "
+        how = (f"{sim.bounds['limiting']} bound" if sim.user_dt is None
+               else f"given; stable bound {sim.stable_dt:.3g} s")
+        print(f"{sc.name}: {summary['steps']} steps of {summary['dt']:.3g} s ({how}), "
               f"t = {summary['simulated_time']:.4g} s, wall {summary['wall_time']:.1f} s "
               f"({summary['steps_per_second']:.0f} steps/s), {sim.state.n_elements} elements, "
               f"{sum(1 for e in summary['events'] if e.get('status') == 'split')} fracture events")

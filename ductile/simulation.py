@@ -535,6 +535,9 @@ class Simulation:
                             if self.state.step % 50 == 0:
                                 bar.set_postfix_str(f"t={self.state.t:.4g}s", refresh=False)
                         if self._mesh_key != key:
+                            if bar is not None:  # the step changed: re-estimate the total
+                                left = t_start + duration - self.state.t
+                                bar.total = bar.n + max(0, int(math.ceil(left / self.dt)))
                             break  # mesh changed: dt re-evaluated, re-plan the frame
                     if self._mesh_key == key and abs(self.state.t - t_target) <= 1e-9 * duration:
                         break
