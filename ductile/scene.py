@@ -25,8 +25,9 @@ from .material import PRESETS, Material, lame_from_young
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "builtin_scenes", "build_simulation",
            "DEFAULT_SCENE", "FIELDS"]
 
-#: The scene ``ductile run`` runs without arguments.
-DEFAULT_SCENE = "bar_pull"
+#: The scene ``ductile run`` runs without arguments: the bar torn apart by
+#: its grips (fracture on; ``bar_pull`` is the same bar without fracture).
+DEFAULT_SCENE = "bar_break"
 
 #: Output fields (VTU): node fields, then element fields.
 FIELDS = ("displacement", "velocity", "separation_eigenvalue",

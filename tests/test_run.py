@@ -109,19 +109,23 @@ def test_restore_continues_a_run_bit_for_bit(tmp_path):
     assert b.energy()["constraint_work"] == a.energy()["constraint_work"]
 
 
-@pytest.mark.slow
-def test_bar_break_breaks_into_fragments(tmp_path):
-    # The fracture scene end to end: the grips tear the bar (at least two
-    # fragments), the split events are in summary.json, no frame holds NaN.
-    pytest.importorskip("ductile.fracture")
-    out = tmp_path / "bb"
-    r = subprocess.run(RUN + ["bar_break", "-o", str(out), "--quiet"], capture_output=True, text=True, timeout=1800)
+
+def test_default_run_finishes_within_a_minute_and_breaks_the_bar(tmp_path):
+    # `ductile run` without a scene: the default (bar_break) must finish in
+    # under a minute on a 2-core machine (issue 3) and write every file; the
+    # grips tear the bar (at least two fragments) and no frame holds NaN.
+    from ductile.fracture import fragments
+    from ductile.scene import DEFAULT_SCENE
+
+    out = tmp_path / "default"
+    r = subprocess.run(RUN + ["-o", str(out), "--quiet"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
+    assert s["scene"]["name"] == DEFAULT_SCENE and s["status"] == "ok"
+    assert s["wall_time"] < 60.0
+    for f in ("run.pvd", "state.npz", "energy.png", "first_frame.png", "last_frame.png"):
+        assert (out / f).is_file(), f
     assert sum(1 for e in s["events"] if e.get("status") == "split") > 0
-    from ductile.fracture import fragments
-
-    st = load_state(out / "state.npz")
-    assert fragments(st)["count"] >= 2
+    assert fragments(load_state(out / "state.npz"))["count"] >= 2
     for f in sorted((out / "frames").glob("*.vtu")):
         assert np.isfinite(meshio.read(f).points).all()
