@@ -433,7 +433,9 @@ def load_scene(scene: str | os.PathLike) -> Scene:
     f = _scene_dir() / f"{s}.toml"
     if not f.is_file():
         raise SceneError(f"unknown scene '{s}' (built-in: {', '.join(builtin_scenes())}; or give a .toml path)")
-    sc = parse_scene(f.read_text(), f"{s}.toml (built-in)", None)
+    # relative mesh paths of a built-in scene resolve in the package's scene folder
+    # (notched_bar_fracture.toml uses notched_bar.geo beside it)
+    sc = parse_scene(f.read_text(), f"{s}.toml (built-in)", f.parent)
     sc.path = Path(str(f))
     return sc
 
