@@ -43,7 +43,8 @@ from .remesh import DEFAULT_MIN_QUALITY, DEFAULT_SNAP, split_node
 from .state import State
 from .topology import Topology, element_faces
 
-__all__ = ["FractureModel", "DEFAULTS", "separate_fragments", "fragments", "crack_faces", "conserved_quantities"]
+__all__ = ["FractureModel", "DEFAULTS", "separate_fragments", "fragments", "crack_faces", "conserved_quantities",
+           "separating_crack", "crack_orientation", "write_run_outputs"]
 
 #: Default fracture parameters (scene keys of the ``[fracture]`` table).
 DEFAULTS: dict[str, Any] = {
@@ -210,6 +211,9 @@ class FractureModel:
         self.origin: list[int] = list(range(state.n_nodes))
         self.kinetic_energy_change = 0.0
         self.last_event = None
+        self.fragment_history: list[tuple[float, int]] = []
+        self.initial_elements = int(state.n_elements)
+        self.initial_min_volume = float(np.min(state.vol))
 
     def _log(self, ev: dict[str, Any]) -> None:
         self.events.append(ev)
@@ -301,9 +305,16 @@ class FractureModel:
             self.last_separation = np.concatenate([self.last_separation, np.zeros(k)])
             self.last_normals = np.concatenate([self.last_normals, np.zeros((k, 3))])
 
-    def fragments(self, state: State) -> dict[str, np.ndarray]:
-        """Fragment id per element and per-fragment mass, volume, centre of mass, momentum."""
-        return fragments(state)
+    def fragments(self, state: State, record: bool = False) -> dict[str, np.ndarray]:
+        """Fragment id per element and per-fragment mass, volume, centre of mass, momentum.
+
+        With ``record``, ``(state.t, count)`` is appended to ``fragment_history``
+        (the run directory calls this at every frame).
+        """
+        fr = fragments(state)
+        if record:
+            self.fragment_history.append((float(state.t), int(fr["count"])))
+        return fr
 
     def crack_faces(self, state: State) -> np.ndarray:
         """Triangles of the current crack surface (both sides)."""
@@ -334,3 +345,91 @@ def conserved_quantities(state: State, material: Material) -> dict[str, Any]:
     return {"volume": float(np.sum(state.vol)), "mass": float(np.sum(state.mass)),
             "momentum": state.momentum(), "center_of_mass": state.center_of_mass(),
             "elastic_energy": float(np.sum(W)), "kinetic_energy": state.kinetic_energy()}
+
+
+def separating_crack(state: State, origin: np.ndarray, fragment_id: np.ndarray) -> np.ndarray:
+    """Crack triangles whose twin belongs to another fragment (the surfaces that separate fragments)."""
+    tets = state.tets
+    adj = face_adjacency(tets)
+    e, k = np.nonzero(adj < 0)
+    tri = tets[e[:, None], LOCAL_FACES[k]]
+    keys = np.sort(np.asarray(origin)[tri], axis=1)
+    _, inv, cnt = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    frag = np.asarray(fragment_id)[e]
+    lo = np.full(len(cnt), np.iinfo(np.int64).max)
+    hi = np.full(len(cnt), -1)
+    np.minimum.at(lo, inv, frag)
+    np.maximum.at(hi, inv, frag)
+    return tri[(cnt[inv] >= 2) & (lo[inv] != hi[inv])]
+
+
+def crack_orientation(points: np.ndarray, tri: np.ndarray, axis: np.ndarray) -> dict[str, float]:
+    """Area-weighted angle [deg] between crack-face normals and ``axis``, total area (one side), centroid.
+
+    ``tri`` lists each crack face once per side, so the area is halved.
+    """
+    if len(tri) == 0:
+        return {"faces": 0, "area": 0.0, "angle_deg": float("nan"), "centroid": [float("nan")] * 3}
+    P = np.asarray(points, dtype=float)[tri]
+    cr = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+    A = 0.5 * np.linalg.norm(cr, axis=1)
+    n = cr / np.maximum(2 * A, 1e-300)[:, None]
+    ax = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    ang = np.degrees(np.arccos(np.clip(np.abs(n @ ax), 0.0, 1.0)))
+    c = (P.mean(axis=1) * A[:, None]).sum(axis=0) / A.sum()
+    return {"faces": int(len(tri) // 2), "area": float(A.sum() / 2), "angle_deg": float((ang * A).sum() / A.sum()),
+            "centroid": [float(v) for v in c]}
+
+
+def write_run_outputs(model: "FractureModel", state: State, path: str | os.PathLike,
+                      name: str = "") -> dict[str, Any]:
+    """Fracture outputs of a run directory; returns the summary block.
+
+    Writes ``fracture_events.jsonl`` (the event log), ``fragments.json``
+    (per-fragment mass, volume, centre of mass, momentum),
+    ``fragment_count.png`` (fragment count at each recorded frame) and
+    ``fragments.png`` (final state, one colour per fragment; crack faces are
+    part of each fragment's surface).
+    """
+    from .render import _plt, render_surface
+
+    path = Path(path)
+    model.write_event_log(path / "fracture_events.jsonl")
+    fr = fragments(state)
+    frag = [{"id": i, "mass": float(fr["mass"][i]), "volume": float(fr["volume"][i]),
+             "center_of_mass": fr["center_of_mass"][i].tolist(), "momentum": fr["momentum"][i].tolist(),
+             "elements": int(np.sum(fr["id"] == i))} for i in range(fr["count"])]
+    (path / "fragments.json").write_text(json.dumps(frag, indent=1) + "\n")
+    hist = model.fragment_history or [(state.t, fr["count"])]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=110)
+    t = [h[0] for h in hist]
+    c = [h[1] for h in hist]
+    ax.step(t, c, where="post")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("fragments")
+    ax.set_title(f"{name}: fragment count")
+    ax.yaxis.get_major_locator().set_params(integer=True)
+    fig.tight_layout()
+    fig.savefig(path / "fragment_count.png")
+    plt.close(fig)
+    render_surface(np.asarray(state.x), state.tets, path / "fragments.png", fragments=fr["id"],
+                   title=f"{name}  t = {state.t:.4g} s: {fr['count']} fragments")
+    events = [e for e in model.events if e.get("kind") == "fracture"]
+    q = el.quality(state.element_points("rest"))
+    return {
+        "events": len(events),
+        "splits": sum(e["status"] == "split" for e in events),
+        "unchanged": sum(e["status"] == "unchanged" for e in events),
+        "refused": sum(e["status"] == "refused" for e in events),
+        "caps_binding": sum(e.get("kind") == "cap" for e in model.events),
+        "fragments": fr["count"],
+        "elements_initial": model.initial_elements,
+        "elements_final": int(state.n_elements),
+        "nodes_final": int(state.n_nodes),
+        "min_volume_ratio": float(state.vol.min() / model.initial_min_volume),
+        "min_quality": float(q.min()),
+        "kinetic_energy_change": float(model.kinetic_energy_change),
+        "crack": crack_orientation(state.rest, model.crack_faces(state), np.array([1.0, 0.0, 0.0])),
+    }

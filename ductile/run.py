@@ -69,6 +69,9 @@ def frame_fields(sim, fields: Sequence[str] = FIELDS) -> tuple[dict, dict]:
         cdata["plastic_strain"] = s.plastic_strain.copy()
     if "volume" in fields:
         cdata["volume"] = np.linalg.det(es.F) * s.vol
+    if sim.model is not None:
+        # fragment id per element (connected components over shared faces); recorded per frame
+        cdata["fragment"] = sim.model.fragments(s, record=True)["id"]
     return pdata, cdata
 
 
@@ -167,6 +170,16 @@ class RunDirectory:
                        title=f"{sim.name}  t = {s.t:.4g} s", bounds=None if lo is None else (lo, hi),
                        spheres=spheres)
 
+    def _fracture(self, sim) -> dict | None:
+        """Fracture outputs (event log, fragments, fragment-count plot, fragment picture)."""
+        if sim.model is None:
+            return None
+        from .fracture import write_run_outputs
+
+        if not sim.model.fragment_history or sim.model.fragment_history[-1][0] != sim.state.t:
+            sim.model.fragments(sim.state, record=True)
+        return write_run_outputs(sim.model, sim.state, self.path, sim.name)
+
     def finish(self, sim, status: str = "ok", error: str | None = None) -> dict:
         """Write the ``.pvd``, ``state.npz``, ``summary.json``, energy files and pictures."""
         from .io import write_pvd
@@ -208,6 +221,7 @@ class RunDirectory:
             "energies": {"initial": sim.history[0] if sim.history else None,
                          "final": sim.history[-1] if sim.history else None},
             "events": sim.events,
+            "fracture": self._fracture(sim),
             "impulses": sim.impulses(),
             "max_penetration": sim.max_penetration,
             "warnings": sim.warnings,
