@@ -75,32 +75,13 @@ def separate_fragments(state: State, topo: Topology, nodes: list[int] | np.ndarr
         ``copies[k]``; the group with the lowest element id keeps the node).
     """
     out: list[tuple[int, list[int]]] = []
+    tets = state.tets
     for v in sorted(set(int(u) for u in nodes)):
-        star = sorted(topo.incident[v])
-        if len(star) < 2:
+        if len(topo.incident[v]) < 2:
             continue
-        parent = {e: e for e in star}
-
-        def find(e: int) -> int:
-            while parent[e] != e:
-                parent[e] = parent[parent[e]]
-                e = parent[e]
-            return e
-
-        for e in star:
-            for key in element_faces(state.tets[e].tolist()):
-                if v in key:
-                    for f in topo.faces[key]:
-                        if f != e:
-                            ra, rb = find(e), find(f)
-                            if ra != rb:
-                                parent[max(ra, rb)] = min(ra, rb)
-        groups: dict[int, list[int]] = {}
-        for e in star:
-            groups.setdefault(find(e), []).append(e)
-        if len(groups) < 2:
+        ordered = topo.star_groups(v, tets)
+        if len(ordered) < 2:
             continue
-        ordered = sorted(groups.values(), key=lambda g: g[0])
         copies = state.add_nodes(np.full(len(ordered) - 1, v)).tolist()
         topo.add_nodes(len(copies))
         if origin is not None:
@@ -117,6 +98,7 @@ def separate_fragments(state: State, topo: Topology, nodes: list[int] | np.ndarr
         state.set_element_nodes(np.array(elems), np.array(new_tets))
         topo.update(changes)
         state.recompute_mass([v] + copies, topo.incident)
+        tets = state.tets
         out.append((v, copies))
     return out
 
@@ -188,7 +170,11 @@ class FractureModel:
     events : list of dict
         Every event so far (the event log).
     last_separation : (n,) array
-        Largest separation eigenvalue per node at the last :meth:`step`.
+        Largest separation eigenvalue per node at the last :meth:`step`
+        (nodes created during that step get 0: they are evaluated next step).
+        For VTU output (``separation_eigenvalue``).
+    last_normals : (n, 3) array
+        The corresponding unit eigenvectors (world space).
     on_event : list of callables
         Called with each event dict as it happens (Python API hook).
     origin : list of int
@@ -273,6 +259,7 @@ class FractureModel:
             return out
         order = failing[np.lexsort((failing, -vals[failing]))]
         touched: set[int] = set()
+        candidates: set[int] = set()
         n_events = 0
         for i, node in enumerate(order.tolist()):
             if node in touched:
@@ -289,11 +276,13 @@ class FractureModel:
             d = self.fracture_node(state, node, vecs[node], step=step, t=t, eigenvalue=float(vals[node]))
             touched.update(self.last_event.touched_nodes)
             touched.add(node)
+            candidates.update(self.last_event.fragment_candidates)
             if d["status"] == "split":
                 n_events += 1
             out.append(d)
+        self._pad_fields(state)
         if n_events:
-            sep = separate_fragments(state, self.topology, sorted(touched), self.origin)
+            sep = separate_fragments(state, self.topology, sorted(candidates), self.origin)
             if sep:
                 if self.check_topology:
                     self.topology.check_against_rebuild(state.tets, state.n_nodes)
@@ -302,7 +291,15 @@ class FractureModel:
                       "reason": f"{len(sep)} nodes joined pieces that share no face; replicated once per piece"}
                 self._log(fd)
                 out.append(fd)
+            self._pad_fields(state)
         return out
+
+    def _pad_fields(self, state: State) -> None:
+        """Extend the per-node detection fields to nodes created this step (value 0 until the next evaluation)."""
+        k = state.n_nodes - len(self.last_separation)
+        if k > 0:
+            self.last_separation = np.concatenate([self.last_separation, np.zeros(k)])
+            self.last_normals = np.concatenate([self.last_normals, np.zeros((k, 3))])
 
     def fragments(self, state: State) -> dict[str, np.ndarray]:
         """Fragment id per element and per-fragment mass, volume, centre of mass, momentum."""
