@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 
 from verification.exact import element_exact
-from verification.golden.generate import HERE, compare, generate
+from verification.golden.generate import HERE, compare, compare_fracture, drift, generate, trace_docs
 
 FILES = sorted(HERE.glob("element_*.json"))
+FRACTURE_FILES = sorted(HERE.glob("fracture_*.json"))
+ALL = sorted(HERE.glob("*.json"))
 
 
 def _load(p):
@@ -23,13 +25,20 @@ def _load(p):
 
 def test_files_match_generator():
     docs = generate()
-    assert sorted(docs) == [p.name for p in FILES]
-    for p in FILES:
+    assert sorted(docs) == [p.name for p in ALL]
+    for p in ALL:
         old, new = _load(p), docs[p.name]
         assert old["input"] == new["input"], p.name
-        m = new["input"]["material"]
-        # the file's own tolerance (1e-12 relative; 1e-9 for the sliver) is the drift bound
-        assert compare(old["expected"], new["expected"], new["tolerance"]["rtol"], m["lambda"] + m["mu"]) == [], p.name
+        # the file's own tolerance (1e-12 relative; 1e-9 for the sliver and the trace) is the drift bound
+        assert drift(old, new) == [], p.name
+
+
+def test_trace_repeats_bit_for_bit():
+    """Project rule: ties and signs are decided deterministically, so runs repeat exactly."""
+    a, b = trace_docs(), trace_docs()
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    steps = a["trace_thesis_cube.json"]["expected"]["steps"]
+    assert steps[-1]["n_elements"] > 5 and any(e.get("kind") == "fracture" for s in steps for e in s["events"])
 
 
 def test_check_cli_passes():
@@ -109,3 +118,72 @@ def test_element_oracle_reproduces_golden(path):
     assert out.returncode == 0, out.stderr
     m = d["input"]["material"]
     assert compare(d["expected"], json.loads(out.stdout), d["tolerance"]["rtol"], m["lambda"] + m["mu"]) == []
+
+
+#: (status, elements, nodes) each canonical case must give, derived by hand from the rules of
+#: docs/oracle-fracture.md: every cut edge adds a node and splits every element around it in two,
+#: a split adds the copy of the failing node.
+CANONICAL = {
+    "fracture_one_tet_two_cuts.json": ("split", 3, 4 + 2 + 1),          # 2 bisections of one tet: 3 tets
+    "fracture_one_tet_snapped.json": ("split", 2, 4 + 1 + 1),           # node 2 snapped: 1 bisection
+    "fracture_one_tet_node_and_edge.json": ("split", 2, 4 + 1 + 1),     # through node 1 and edge (2,3)
+    "fracture_one_tet_through_face.json": ("unchanged", 1, 4),
+    "fracture_one_tet_misses.json": ("unchanged", 1, 4),
+    "fracture_two_tets_node_off_face.json": ("split", 6, 5 + 2 + 1),    # both cut edges are shared: 3 + 3
+    "fracture_two_tets_node_on_face.json": ("split", 5, 5 + 2 + 1),
+}
+
+
+def _lumped(points, tets, vel):
+    x = np.asarray(points)[np.asarray(tets)]
+    vol = np.linalg.det(np.swapaxes(x[:, 1:] - x[:, :1], 1, 2)) / 6
+    m = np.bincount(np.asarray(tets).ravel(), weights=np.repeat(np.abs(vol) / 4, 4), minlength=len(points))
+    return vol, m, (m[:, None] * np.asarray(vel)).sum(0), (m[:, None] * np.asarray(points)).sum(0)
+
+
+@pytest.mark.parametrize("path", FRACTURE_FILES, ids=lambda p: p.stem)
+def test_fracture_golden_invariants(path):
+    d = _load(path)
+    i, o = d["input"], d["expected"]
+    if path.name in CANONICAL:
+        assert (o["status"], len(o["tets"]), len(o["points"])) == CANONICAL[path.name]
+    vin = i.get("velocities", np.zeros_like(np.asarray(i["points"])).tolist())
+    v0, m0, p0, c0 = _lumped(i["points"], i["tets"], vin)
+    v1, m1, p1, c1 = _lumped(o["points"], o["tets"], o["velocities"])
+    assert (v1 > 0).all()  # never a zero or negative volume
+    # volume, mass, momentum and centre of mass unchanged (spec section 7), to rounding (1e-12 relative)
+    assert abs(m1.sum() - m0.sum()) <= 1e-12 * m0.sum()
+    assert np.abs(p1 - p0).max() <= 1e-12 * max(np.abs(m0[:, None] * np.asarray(vin)).sum(), 1e-300)
+    assert np.abs(c1 - c0).max() <= 1e-12 * np.abs(m0[:, None] * np.asarray(i["points"])).sum()
+    # conforming: every face shared by at most two elements
+    t = np.asarray(o["tets"])
+    faces = np.sort(t[:, [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]]].reshape(-1, 3), axis=1)
+    _, counts = np.unique(faces, axis=0, return_counts=True)
+    assert counts.max() <= 2
+    # copies sit where their originals are; new edge nodes lie between input nodes
+    org = np.asarray(o["node_origin"])
+    P = np.asarray(o["points"])
+    cp = np.flatnonzero(org >= 0)
+    assert np.array_equal(P[cp], np.asarray(i["points"])[org[cp]])
+    if o["status"] == "split":
+        n = i["node"]
+        copy = int(np.flatnonzero(org == n)[-1])
+        assert copy != n
+        # the two copies are used by elements on opposite sides of the plane only
+        pos = np.asarray(o["positions"])
+        side = (pos - pos[n]) @ np.asarray(i["normal"], float)
+        cen = lambda e: side[t[e]].sum()  # noqa: E731
+        a = [e for e in range(len(t)) if n in t[e]]
+        b = [e for e in range(len(t)) if copy in t[e]]
+        assert a and b and all(cen(e) >= 0 for e in a) and all(cen(e) <= 0 for e in b)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ductile.fracture_oracle") is None,
+                    reason="fracture oracle (issue 5) not on this branch yet")
+@pytest.mark.parametrize("path", FRACTURE_FILES, ids=lambda p: p.stem)
+def test_fracture_oracle_reproduces_golden(path):
+    d = _load(path)
+    out = subprocess.run([sys.executable, "-m", "ductile", "oracle", "fracture", "-"],
+                         input=json.dumps(d["input"]), capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert compare_fracture(d["expected"], json.loads(out.stdout), d["tolerance"]["rtol"]) == []

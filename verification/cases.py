@@ -7,3 +7,4 @@ from . import cases_dynamics  # noqa: F401
 from . import cases_mms  # noqa: F401
 from . import cases_fracture_onset  # noqa: F401
 from . import cases_thesis  # noqa: F401
+from . import cases_collected  # noqa: F401

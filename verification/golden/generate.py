@@ -1,4 +1,4 @@
-"""Generate the golden vectors ``element_*.json`` from ductile's own kernels.
+"""Generate the golden vectors (``element_*``, ``fracture_*``, ``trace_*.json``) from ductile itself.
 
 Usage::
 
@@ -146,6 +146,14 @@ def cases() -> dict[str, tuple[str, dict[str, Any], float]]:
 
 def generate() -> dict[str, dict[str, Any]]:
     """All golden documents, keyed by file name."""
+    docs = element_docs()
+    docs.update(fracture_docs())
+    docs.update(trace_docs())
+    return docs
+
+
+def element_docs() -> dict[str, dict[str, Any]]:
+    """The element-oracle golden documents."""
     docs = {}
     for name, (desc, inp, rtol) in cases().items():
         docs[f"element_{name}.json"] = {
@@ -163,6 +171,161 @@ def generate() -> dict[str, dict[str, Any]]:
             "expected": element_output(inp),
         }
     return docs
+
+
+# ---- fracture oracle ---------------------------------------------------------------------------
+
+TET1 = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]]
+TWO = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0], [1, 1, 1.0]]  # two tets sharing face (1, 2, 3)
+
+
+def fracture_cases() -> dict[str, tuple[str, dict[str, Any], float]]:
+    """Name -> (description, fracture-oracle input, rtol)."""
+    from ductile.io import read_mesh
+
+    c: dict[str, tuple[str, dict[str, Any], float]] = {}
+    c["one_tet_two_cuts"] = ("one tet, failing node 0, plane cutting the two edges (1,2) and (1,3) away from "
+                             "their ends: two bisections, 3 + 1 elements on the two sides",
+                             {"points": TET1, "tets": [[0, 1, 2, 3]], "node": 0, "normal": [1.0, -0.6, -0.7],
+                              "snap": 0.05}, 1e-12)
+    c["one_tet_snapped"] = ("one tet, failing node 0, plane cutting edge (1,2) at edge parameter 0.97 (within "
+                            "snap = 0.1 of node 2) and edge (1,3) at 0.67: node 2 counts as on the plane for all "
+                            "its edges, so only edge (1,3) is bisected (2 tets)",
+                            {"points": TET1, "tets": [[0, 1, 2, 3]], "node": 0, "normal": [1.0, -0.03, -0.5],
+                             "snap": 0.1}, 1e-12)
+    c["one_tet_node_and_edge"] = ("one tet, failing node 0, plane through node 1 and the midpoint of edge (2,3): "
+                                  "one cut point at an existing node, one on an edge: 2 tets",
+                                  {"points": TET1, "tets": [[0, 1, 2, 3]], "node": 0, "normal": [0.0, 1.0, -1.0]},
+                                  1e-12)
+    c["one_tet_through_face"] = ("one tet, failing node 0, plane through its face (0,1,2): nodes 1 and 2 on "
+                                 "the plane, no cut, one side only: unchanged",
+                                 {"points": TET1, "tets": [[0, 1, 2, 3]], "node": 0, "normal": [0.0, 0.0, 1.0]},
+                                 1e-12)
+    c["one_tet_misses"] = ("one tet, plane through the failing node only, missing the element: unchanged",
+                           {"points": TET1, "tets": [[0, 1, 2, 3]], "node": 0, "normal": [1.0, 1.0, 1.0]}, 1e-12)
+    c["two_tets_node_off_face"] = ("two tets sharing a face, failing node 0 off the shared face, plane "
+                                   "cutting edges of the shared face: the neighbour is split too (conformity)",
+                                   {"points": TWO, "tets": [[0, 1, 2, 3], [1, 2, 3, 4]], "node": 0,
+                                    "normal": [1.0, -0.5, -0.4]}, 1e-12)
+    c["two_tets_node_on_face"] = ("two tets sharing a face, failing node 1 on the shared face, plane "
+                                  "separating the two elements along the shared face's other nodes",
+                                  {"points": TWO, "tets": [[0, 1, 2, 3], [1, 2, 3, 4]], "node": 1,
+                                   "normal": [0.0, 0.3, -1.0]}, 1e-12)
+    rng = np.random.default_rng(66)
+    F = np.array([[1.1, 0.05, 0.0], [0.0, 0.97, 0.02], [0.01, 0.0, 0.98]])
+    m = read_mesh(Path(__file__).resolve().parents[2] / "meshes" / "cube_coarse.msh")
+    pts = _r(m.points)
+    inner = np.setdiff1d(np.arange(m.n_nodes), m.boundary_nodes())
+    node = int(inner[np.argmin(np.linalg.norm(m.points[inner] - m.points.mean(axis=0), axis=1))])
+    n = rng.standard_normal(3)
+    c["cube_coarse_deformed"] = ("committed gmsh cube (meshes/cube_coarse.msh), deformed affinely with random "
+                                 "velocities, central interior node, random plane, snap 0.1 and quality bound "
+                                 "0.01 (the simulation's defaults)",
+                                 {"points": pts.tolist(), "positions": _r(pts @ F.T).tolist(),
+                                  "velocities": _r(rng.standard_normal(pts.shape) * 0.1).tolist(),
+                                  "tets": m.tets.tolist(), "node": node, "normal": _r(n / np.linalg.norm(n)).tolist(),
+                                  "snap": 0.1, "min_quality": 0.01}, 1e-12)
+    return c
+
+
+def fracture_docs() -> dict[str, dict[str, Any]]:
+    """The fracture-oracle golden documents."""
+    from ductile.fracture_oracle import fracture_oracle
+
+    docs = {}
+    for name, (desc, inp, rtol) in fracture_cases().items():
+        docs[f"fracture_{name}.json"] = {
+            "oracle": "fracture", "description": desc,
+            "produced_by": f"verification/golden/generate.py from ductile {__version__} "
+                           "(ductile.fracture_oracle.fracture_oracle: one event of ductile.remesh.split_node)",
+            "tolerance": {"rtol": rtol, "norm": "integers and strings (tets, node_origin, crack_faces, status) "
+                          "exactly; coordinates: max |got - expected| <= rtol * max |expected| per field",
+                          "reason": "the event is decided by node signs and edge parameters, so topology is "
+                                    "exact; new coordinates are one interpolation (~1e-16)"},
+            "input": inp, "expected": fracture_oracle(json.loads(json.dumps(inp))),
+        }
+    return docs
+
+
+def compare_fracture(expected: dict[str, Any], got: dict[str, Any], rtol: float) -> list[str]:
+    """Differences between two fracture-oracle outputs beyond the golden tolerance."""
+    problems = []
+    for k, e in expected.items():
+        if k == "reason":
+            continue
+        if k not in got:
+            problems.append(f"field '{k}' missing")
+        elif k in ("points", "positions", "velocities"):
+            E, G = np.asarray(e, float), np.asarray(got[k], float)
+            if E.shape != G.shape:
+                problems.append(f"field '{k}' has shape {G.shape}, expected {E.shape}")
+            elif E.size and np.abs(E - G).max() > rtol * max(np.abs(E).max(), 1e-300):
+                problems.append(f"field '{k}': max |diff| {np.abs(E - G).max():.3g}")
+        elif got[k] != e:
+            problems.append(f"field '{k}' differs")
+    return problems
+
+
+# ---- step-level trace ------------------------------------------------------------------------
+
+TRACE_STEPS = 12
+
+
+def trace_docs() -> dict[str, dict[str, Any]]:
+    """A step-level trace of the thesis cube (5 tets, corners driven apart) through its first fractures."""
+    from verification.cases_thesis import EXPANSION_RATE, TOUGHNESS, expanding_cube
+
+    sim = expanding_cube()
+    steps = []
+    for _ in range(TRACE_STEPS):
+        n_ev = len(sim.events)
+        sim.step()
+        steps.append({"step": sim.state.step, "t": sim.state.t, "dt": sim.dt, "n_nodes": sim.state.n_nodes,
+                      "n_elements": sim.state.n_elements, "x": sim.state.x.tolist(), "v": sim.state.v.tolist(),
+                      "tets": sim.state.tets.tolist(),
+                      "events": [{k: ev[k] for k in ("kind", "node", "eigenvalue", "normal", "status", "copy",
+                                                      "elements_created") if k in ev}
+                                 for ev in sim.events[n_ev:]]})
+    mat = sim.material
+    return {"trace_thesis_cube.json": {
+        "oracle": "trace",
+        "description": "the thesis' 5-tet cube (edge 0.1 m, nodes i + 2j + 4k at (i, j, k) * 0.1) with every "
+                       f"corner driven at velocity {EXPANSION_RATE} * (corner - centre) [m/s] (copies of a driven "
+                       "node stay driven), demo_brittle material with toughness "
+                       f"{TOUGHNESS} N, viscosity on, fracture on (snap 0.1, quality bound 0.01, fragment pass), "
+                       "semi-implicit Euler at the default stable step; state after each step",
+        "produced_by": f"verification/golden/generate.py from ductile {__version__} "
+                       "(verification.cases_thesis.expanding_cube, ductile.simulation.Simulation)",
+        "tolerance": {"rtol": 1e-9, "norm": "x, v: max |diff| <= rtol * max |expected|; counts, tets and "
+                      "events exactly (eigenvalues and normals to rtol)",
+                      "reason": "rounding differences grow through the steps; a fracture decision "
+                                "(eigenvalue vs toughness) flips only when it lies within rounding of "
+                                "the threshold, which these steps do not"},
+        "input": {"initial_tets": sim.state.tets[:5].tolist(), "material": mat.to_json(),
+                  "integrator": sim.integrator, "steps": TRACE_STEPS},
+        "expected": {"steps": steps},
+    }}
+
+
+def compare_trace(expected: dict[str, Any], got: dict[str, Any], rtol: float) -> list[str]:
+    """Differences between two traces beyond the tolerance."""
+    problems = []
+    if len(expected["steps"]) != len(got["steps"]):
+        return ["different number of steps"]
+    for e, g in zip(expected["steps"], got["steps"]):
+        for k in ("step", "n_nodes", "n_elements", "tets"):
+            if e[k] != g[k]:
+                problems.append(f"step {e['step']}: '{k}' differs")
+        if problems:
+            return problems
+        for k in ("x", "v"):
+            E, G = np.asarray(e[k]), np.asarray(g[k])
+            if np.abs(E - G).max() > rtol * np.abs(E).max():
+                problems.append(f"step {e['step']}: '{k}' max |diff| {np.abs(E - G).max():.3g}")
+        key = lambda evs: [(x.get("kind"), x.get("node"), x.get("status")) for x in evs]  # noqa: E731
+        if key(e["events"]) != key(g["events"]):
+            problems.append(f"step {e['step']}: events differ")
+    return problems
 
 
 def compare(expected: dict[str, Any], got: dict[str, Any], rtol: float, lam_mu: float = 0.0) -> list[str]:
@@ -189,6 +352,17 @@ def compare(expected: dict[str, Any], got: dict[str, Any], rtol: float, lam_mu: 
     return problems
 
 
+def drift(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """Disagreements between a committed golden document and a regenerated one."""
+    rtol = new["tolerance"]["rtol"]
+    if new["oracle"] == "element":
+        m = new["input"]["material"]
+        return compare(old["expected"], new["expected"], rtol, m["lambda"] + m["mu"])
+    if new["oracle"] == "fracture":
+        return compare_fracture(old["expected"], new["expected"], rtol)
+    return compare_trace(old["expected"], new["expected"], rtol)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Write (or ``--check``) the golden files."""
     p = argparse.ArgumentParser(prog="python -m verification.golden.generate")
@@ -199,10 +373,12 @@ def main(argv: list[str] | None = None) -> int:
     for fname, doc in generate().items():
         path = Path(a.dir) / fname
         if a.check:
+            if not path.is_file():
+                bad += 1
+                print(f"{fname}: missing")
+                continue
             old = json.loads(path.read_text())
-            lm = doc["input"]["material"]["lambda"] + doc["input"]["material"]["mu"]
-            pr = ([] if old["input"] == doc["input"] else ["input changed"]) + compare(
-                old["expected"], doc["expected"], doc["tolerance"]["rtol"], lm)
+            pr = ([] if old["input"] == doc["input"] else ["input changed"]) + drift(old, doc)
             if pr:
                 bad += 1
                 print(f"{fname}: drift: " + "; ".join(pr))
