@@ -157,7 +157,9 @@ class Simulation:
         self.plasticity = material.plastic if plasticity is None else bool(plasticity)
         self.contact = bool(contact) and len(obstacles) > 0
         self.obstacles = list(obstacles) if self.contact else []
-        self.fracture_params = dict(fracture) if fracture and fracture.get("enabled", True) else None
+        # 'enabled' is the switch, not a FractureModel parameter (which refuses unknown keys)
+        self.fracture_params = ({k: v for k, v in fracture.items() if k != "enabled"}
+                                if fracture and fracture.get("enabled", True) else None)
         self.state = State(mesh, material.density)
         self.conditions = list(conditions)
         self.kinematic = [c for c in self.conditions if getattr(c, "kinematic", False)]
