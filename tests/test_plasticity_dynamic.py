@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import subprocess
 import sys
 from pathlib import Path
@@ -13,52 +12,14 @@ import numpy as np
 import pytest
 
 from ductile.io import read_mesh
-from ductile.loads import Group, PrescribedVelocity
 from ductile.material import preset
-from ductile.plasticity import frobenius, plastic_summary, released_stretch, uniaxial_tension
+from ductile.plasticity import frobenius, plastic_summary
 from ductile.simulation import Simulation
 from ductile.state import load_state
+from verification.study_plastic_dt import smooth_grips, stretch_release
 
 ROOT = Path(__file__).resolve().parent.parent
 COARSE = ROOT / "meshes" / "bar_coarse.msh"
-N = np.diag([2.0, -1.0, -1.0]) / math.sqrt(6.0)
-
-
-def smooth_grips(v_mean: float, T: float, until: float):
-    """Grips on the end faces (rollers along x) moving apart with velocity
-    v_mean * 2 sin^2(pi t / T) for t < T (mean v_mean, zero at both ends of the
-    pull, so the bar is at rest when it is let go), held still until ``until``."""
-    def prof(t):
-        return 2.0 * math.sin(math.pi * min(t, T) / T) ** 2 if t < T else 0.0
-    return [PrescribedVelocity(Group("xmin"), "left", function=lambda t: np.array([-v_mean * prof(t), 0, 0]),
-                               components=["x"], until=until),
-            PrescribedVelocity(Group("xmax"), "right", function=lambda t: np.array([v_mean * prof(t), 0, 0]),
-                               components=["x"], until=until)]
-
-
-def stretch_release(mesh_path=COARSE, v_mean=0.25, T=0.2, t_relax=0.3, alpha=30.0, dt_factor=1.0,
-                    integrator="euler"):
-    """Pull, release, relax with mass damping; returns numbers and the prediction."""
-    mesh = read_mesh(mesh_path)
-    mat = preset("demo_ductile")
-    L0 = float(np.ptp(mesh.points[:, 0]))
-    probe = Simulation(mesh, mat, conditions=smooth_grips(v_mean, T, T))
-    sim = Simulation(mesh, mat, conditions=smooth_grips(v_mean, T, T), integrator=integrator,
-                     dt=probe.dt * dt_factor)
-    sim.run(duration=T, frames=1)
-    a_peak = np.einsum("eab,ab->e", sim.state.plastic_strain, N)
-    sim.damping = alpha  # dynamic relaxation after the release only
-    sim.run(duration=t_relax, frames=1)
-    s = sim.state
-    left, right = s.mask(sim.kinematic[0]._mask_name), s.mask(sim.kinematic[1]._mask_name)
-    L = float(s.x[right, 0].mean() - s.x[left, 0].mean())
-    s_peak = 1.0 + 2.0 * v_mean * T / L0
-    _, a_pred = uniaxial_tension(s_peak, mat.lam, mat.mu, mat.elastic_limit, mat.plastic_limit)
-    a = np.einsum("eab,ab->e", s.plastic_strain, N)
-    return {"elongation": L / L0 - 1.0, "predicted": float(released_stretch(a_pred)) - 1.0,
-            "a_pred": float(a_pred), "a_peak_mean": float(np.average(a_peak, weights=s.vol)),
-            "a_final_mean": float(np.average(a, weights=s.vol)), "kinetic": s.kinetic_energy(),
-            "steps": s.step, "dt": sim.dt, "elements": len(mesh.tets), "sim": sim}
 
 
 def test_stretched_and_released_bar_keeps_the_quasi_static_elongation():
@@ -73,7 +34,7 @@ def test_stretched_and_released_bar_keeps_the_quasi_static_elongation():
     +-6 %); halving dt changes the result by about 1e-5 relative (see
     verification/study_plastic_dt.py).
     """
-    r = stretch_release()
+    r = stretch_release(COARSE)
     assert r["kinetic"] < 1e-3  # relaxed (2e-5 J measured; the pull's kinetic energy is ~1 J)
     assert r["elongation"] == pytest.approx(r["predicted"], rel=0.02)
     assert r["a_peak_mean"] == pytest.approx(r["a_pred"], rel=0.02)
