@@ -166,6 +166,12 @@ class TetMesh:
         rep = np.flatnonzero((st[:, 1:] == st[:, :-1]).any(axis=1))
         if rep.size:
             raise MeshError(f"elements {_ids(rep)} repeat a node")
+        if len(st) > 1:
+            order = np.lexsort(st.T[::-1])
+            dup = np.flatnonzero(np.all(st[order[1:]] == st[order[:-1]], axis=1))
+            if dup.size:
+                pairs = ", ".join(f"{int(order[i])}={int(order[i + 1])}" for i in dup[:10])
+                raise MeshError(f"elements repeat the same four nodes (duplicates: {pairs})")
         vol = el.signed_volumes(pts[t])
         scale = np.abs(vol).mean() if vol.size else 1.0
         zero = np.flatnonzero(np.abs(vol) <= self.rtol_volume * scale)

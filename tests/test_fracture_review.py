@@ -690,9 +690,8 @@ def test_oracle_bad_input_one_line_in_process(patch, needle):
     assert needle in str(e.value) and "\n" not in str(e.value)
 
 
-@pytest.mark.xfail(strict=True, reason="duplicate (overlapping) elements are accepted; the event then "
-                   "dies in Topology.update with a traceback after State was already changed")
 def test_oracle_rejects_overlapping_elements_in_one_line():
+    # TetMesh refuses elements that repeat the same four nodes (fixed after this review)
     r = run_cli(json.dumps({**BASE, "tets": [[0, 1, 2, 3], [0, 1, 2, 3]]}))
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "tets" in lines[0], r.stderr
@@ -701,7 +700,9 @@ def test_oracle_rejects_overlapping_elements_in_one_line():
 @pytest.mark.xfail(strict=True, reason="split_node is not atomic: a TopologyError in topo.update leaves "
                    "State with the new nodes and elements of the aborted event")
 def test_failed_commit_leaves_state_unchanged():
-    st, topo = make(UNIT, [[0, 1, 2, 3], [0, 1, 2, 3]])   # TetMesh accepts the duplicate element
+    st, _ = make(UNIT, [[0, 1, 2, 3]])
+    st.add_elements([[0, 1, 2, 3]], [0])      # a duplicate element behind TetMesh's back (it refuses them)
+    topo = Topology(st.tets, st.n_nodes)
     n0, m0 = st.n_nodes, st.n_elements
     with pytest.raises(Exception):
         split_node(st, topo, 0, [2, -1, -1])
