@@ -69,6 +69,9 @@ def frame_fields(sim, fields: Sequence[str] = FIELDS) -> tuple[dict, dict]:
         cdata["plastic_strain"] = s.plastic_strain.copy()
     if "volume" in fields:
         cdata["volume"] = np.linalg.det(es.F) * s.vol
+    if sim.model is not None:
+        # fragment id per element (connected components over shared faces); recorded per frame
+        cdata["fragment"] = sim.model.fragments(s, record=True)["id"]
     return pdata, cdata
 
 
@@ -176,6 +179,16 @@ class RunDirectory:
         render_surface(s.x, s.tets, self.path / name, scalar=vm, scalar_label="von Mises (Cauchy) stress [Pa]",
                        title=title, bounds=None if lo is None else (lo, hi), spheres=spheres, planes=planes, fragments=frag)
 
+    def _fracture(self, sim) -> dict | None:
+        """Fracture outputs (event log, fragments, fragment-count plot, fragment picture)."""
+        if sim.model is None:
+            return None
+        from .fracture import write_run_outputs
+
+        if not sim.model.fragment_history or sim.model.fragment_history[-1][0] != sim.state.t:
+            sim.model.fragments(sim.state, record=True)
+        return write_run_outputs(sim.model, sim.state, self.path, sim.name)
+
     def finish(self, sim, status: str = "ok", error: str | None = None) -> dict:
         """Write the ``.pvd``, ``state.npz``, ``summary.json``, energy files and pictures."""
         from .io import write_pvd
@@ -218,6 +231,7 @@ class RunDirectory:
             "energies": {"initial": sim.history[0] if sim.history else None,
                          "final": sim.history[-1] if sim.history else None},
             "events": sim.events,
+            "fracture": self._fracture(sim),
             "impulses": sim.impulses(),
             "max_penetration": sim.max_penetration,
             "plastic_strain": (plastic_summary(sim.state.plastic_strain, sim.state.vol, sim.material.plastic_limit)
