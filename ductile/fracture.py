@@ -269,13 +269,10 @@ class FractureModel:
             if node in touched:
                 continue
             if self.max_events_per_step is not None and n_events >= self.max_events_per_step:
-                pending = sum(1 for u in order[i:].tolist() if u not in touched)
-                cap = {"kind": "cap", "cap": "max_events_per_step", "time": float(t), "step": int(step),
-                       "pending": int(pending),
-                       "reason": f"max_events_per_step cap ({self.max_events_per_step}) binds: "
-                                 f"{pending} failing nodes wait for the next step"}
-                self._log(cap)
-                out.append(cap)
+                out.append(self._cap_entry("max_events_per_step", step, t, order[i:].tolist(), touched))
+                break
+            if self.max_elements is not None and state.n_elements >= self.max_elements:
+                out.append(self._cap_entry("max_elements", step, t, order[i:].tolist(), touched))
                 break
             d = self.fracture_node(state, node, vecs[node], step=step, t=t, eigenvalue=float(vals[node]))
             touched.update(self.last_event.touched_nodes)
@@ -284,6 +281,12 @@ class FractureModel:
             if d["status"] == "split":
                 n_events += 1
             out.append(d)
+            if d["status"] == "refused":
+                # the element budget binds: the other failing nodes of this step wait too
+                rest = order[i + 1:].tolist()
+                if rest:
+                    out.append(self._cap_entry("max_elements", step, t, rest, touched))
+                break
         self._pad_fields(state)
         if n_events:
             sep = separate_fragments(state, self.topology, sorted(candidates), self.origin)
@@ -297,6 +300,15 @@ class FractureModel:
                 out.append(fd)
             self._pad_fields(state)
         return out
+
+    def _cap_entry(self, cap: str, step: int, t: float, waiting: list[int], touched: set[int]) -> dict[str, Any]:
+        """Log that a budget binds; ``waiting`` failing nodes are not processed this step."""
+        pending = sum(1 for u in waiting if u not in touched)
+        limit = self.max_events_per_step if cap == "max_events_per_step" else self.max_elements
+        entry = {"kind": "cap", "cap": cap, "time": float(t), "step": int(step), "pending": int(pending),
+                 "reason": f"{cap} cap ({limit}) binds: {pending} failing nodes wait for the next step"}
+        self._log(entry)
+        return entry
 
     def _pad_fields(self, state: State) -> None:
         """Extend the per-node detection fields to nodes created this step (value 0 until the next evaluation)."""

@@ -129,6 +129,9 @@ def test_max_elements_cap_refuses_and_says_so(tmp_path):
     out = model.step(st, es, 0, 0.0)
     refused = [e for e in out if e.get("status") == "refused"]
     assert refused and all(e["cap"] == "max_elements" and "max_elements" in e["reason"] for e in refused)
+    # one refusal, then the step stops and says how many failing nodes wait
+    caps = [e for e in out if e["kind"] == "cap"]
+    assert len(refused) == 1 and len(caps) == 1 and caps[0]["cap"] == "max_elements" and caps[0]["pending"] > 0
     assert st.n_elements <= model.max_elements
     path = model.write_event_log(tmp_path / "events.jsonl")
     lines = [json.loads(s) for s in path.read_text().splitlines()]

@@ -7,8 +7,9 @@ separating crack's position and angle to the pull axis; for the sheared
 block the angle between the crack-plane normals and the principal tensile
 direction of simple shear, (1, 1, 0)/sqrt 2.
 
-Budgets (``max_events_per_step``, ``max_elements``): the sheared block run
-with and without them; cost (wall time, events) and result (cracks, angle).
+Budgets (``max_events_per_step``, ``max_elements``): the sheared block (with
+toughness 25 N so that many nodes fail at once, 12 ms) with and without them;
+cost (wall time, events) and result (cracks, angle).
 
 Run from the repository root (several minutes)::
 
@@ -37,7 +38,7 @@ SHEAR_AXIS = np.array([1.0, 1.0, 0.0]) / np.sqrt(2.0)
 
 
 def scene_figures(name: str, run_dir: Path, fracture: dict | None = None,
-                  duration: float | None = None) -> dict[str, Any]:
+                  duration: float | None = None, toughness: float | None = None) -> dict[str, Any]:
     """Run one built-in scene into ``run_dir`` and measure it."""
     from ductile.run import run_scene
     from ductile.scene import load_scene
@@ -45,6 +46,9 @@ def scene_figures(name: str, run_dir: Path, fracture: dict | None = None,
     sc = load_scene(name)
     if fracture:
         sc.data["fracture"].update(fracture)
+    if toughness is not None:
+        sc.data["material"]["toughness"] = toughness
+        sc.data["material_object"] = sc.data["material_object"].with_(toughness=toughness)
     sim, summary = run_scene(sc, run_dir, overwrite=True, duration=duration)
     s, m = sim.state, sim.model
     fr = m.fragments(s)
@@ -72,12 +76,13 @@ def scene_figures(name: str, run_dir: Path, fracture: dict | None = None,
     return out
 
 
-def budgets(run_root: Path, duration: float = 0.02) -> list[dict[str, Any]]:
-    """The sheared block without budgets, with one event per step, and with an element cap."""
+def budgets(run_root: Path, duration: float = 0.012, toughness: float = 25.0) -> list[dict[str, Any]]:
+    """The sheared block (toughness lowered so that many nodes fail at once) without budgets,
+    with one event per step, and with an element cap."""
     rows = []
     for label, p in [("off", {}), ("max_events_per_step=1", {"max_events_per_step": 1}),
                      ("max_elements=900", {"max_elements": 900})]:
-        r = scene_figures("sheared_block_fracture", run_root / f"budget_{len(rows)}", p, duration)
+        r = scene_figures("sheared_block_fracture", run_root / f"budget_{len(rows)}", p, duration, toughness)
         r["budget"] = label
         rows.append(r)
     return rows
