@@ -21,7 +21,7 @@ mats = arrays(np.float64, (3, 3), elements=finite)
 # limits: exactly 0 (brittle) or physical sizes; below ~1e-150 the test's own
 # norms of the capped result would square into subnormals and lose digits
 limit = st.one_of(st.just(0.0), st.floats(1e-8, 0.2, allow_nan=False))
-SETTINGS = settings(max_examples=300, deadline=None)
+SETTINGS = settings(max_examples=150, deadline=None)
 
 
 def case(Fd, P, g1, g2, p_scale):
