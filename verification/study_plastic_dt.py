@@ -158,7 +158,8 @@ def study(h_values: Sequence[float] = (0.1, 0.06, 0.04), dt_factors: Sequence[fl
         ``runs`` (list of dicts: h, T, dt_factor, dt, elements, a_final_mean,
         elongation, predicted, rel_error, wall), ``dt_rates`` (per (h, T): the
         fitted order of ``a_final_mean`` and of the elongation in dt) and
-        ``mesh_rate`` (order of the elongation error in h at the finest dt).
+        ``mesh_errors`` (per pull time: (h, elements, relative error of the
+        elongation) at the first dt factor).
     """
     runs = []
     for T in T_values:
@@ -188,14 +189,12 @@ def study(h_values: Sequence[float] = (0.1, 0.06, 0.04), dt_factors: Sequence[fl
                     "differences_a": [abs(rows[i]["a_final_mean"] - rows[i + 1]["a_final_mean"])
                                       for i in range(len(rows) - 1)],
                 }
-    mesh_rate = None
-    fine = [r for r in runs if r["dt_factor"] == dt_factors[0] and r["T"] == T_values[0]]
-    if len(fine) >= 2:
-        e = [abs(r["rel_error"]) for r in fine]
-        hs = [r["h"] for r in fine]
-        if e[0] > 0 and e[-1] > 0:
-            mesh_rate = math.log(e[0] / e[-1]) / math.log(hs[0] / hs[-1])
-    return {"runs": runs, "dt_rates": dt_rates, "mesh_rate": mesh_rate}
+    # relative error of the elongation against the quasi-static prediction,
+    # per pull time, over the meshes (at the first dt factor): it mixes
+    # discretisation and inertia, so it is reported, not fitted
+    mesh_errors = {f"T={T}": [(r["h"], r["elements"], r["rel_error"]) for r in runs
+                              if r["T"] == T and r["dt_factor"] == dt_factors[0]] for T in T_values}
+    return {"runs": runs, "dt_rates": dt_rates, "mesh_errors": mesh_errors}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -209,7 +208,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         res = study(h_values=(0.1, 0.06, 0.04), T_values=(0.1, 0.2), dt_on=0.1, integrator=args.integrator,
                     verbose=True)
     print("dt rates:", res["dt_rates"])
-    print("mesh rate of |elongation error| (first vs last h, first dt):", res["mesh_rate"])
+    print("elongation error against the quasi-static prediction per mesh:", res["mesh_errors"])
     return 0
 
 
