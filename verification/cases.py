@@ -5,3 +5,4 @@ from . import cases_static  # noqa: F401
 from . import cases_element  # noqa: F401
 from . import cases_fracture_onset  # noqa: F401
 from . import cases_thesis  # noqa: F401
+from . import cases_pareto  # noqa: F401
