@@ -152,9 +152,9 @@ def fracture_stages(max_elements: int, max_steps: int) -> tuple[list[dict], dict
                     "median_s_per_event": float(np.median(per_event)) if per_event else math.nan}
 
 
-#: gmsh boxes for the scaling table: (size, h) -> about 400, 1.1k, 10k, 100k elements.
+#: gmsh boxes for the scaling table: (size, h) -> about 390, 1.1k, 5k (quick); 12k, 100k (full).
 SCALING_QUICK = [((0.1, 0.1, 0.1), 0.05), ((0.1, 0.1, 0.1), 0.03), ((0.2, 0.2, 0.2), 0.02)]
-SCALING_FULL = SCALING_QUICK + [((0.4, 0.2, 0.2), 0.01), ((0.4, 0.4, 0.2), 0.008)]
+SCALING_FULL = SCALING_QUICK + [((0.2, 0.2, 0.2), 0.015), ((0.4, 0.2, 0.2), 0.009)]
 
 
 def scaling_row(size, h, workdir: str, steps: int) -> dict:
