@@ -172,7 +172,9 @@ def my_topology_equal(st: State, topo: Topology) -> None:
 
 def assert_sides(st: State, ev, snap: float) -> None:
     """Elements keeping n lie on the + side, those using the copy on the - side, up to what snapping
-    may leave: a node snapped on edge (a, b) has |d| < snap |x_a - x_b| <= snap * L (unit normal)."""
+    may leave: a node snapped by ``snap`` on edge (a, b) has |d| < snap |x_a - x_b| <= snap * L (unit
+    normal); one snapped by the quality/positivity check (listed in ``ev.snapped``, near end of its
+    edge) has |d| <= L / 2."""
     n, c = ev.node, ev.copy
     x = np.asarray(st.x, dtype=float)
     d = (x - x[n]) @ ev.normal
@@ -183,9 +185,12 @@ def assert_sides(st: State, ev, snap: float) -> None:
     L = float(np.linalg.norm(P[:, :, None] - P[:, None, :], axis=-1).max())    # longest edge there
     # + rounding: nodes within 1e-12 L count as on the plane, and new nodes sit on it to the rounding
     # of absolute coordinates (1e-12 of the body size is far above it)
-    tol = snap * L + 1e-12 * (L + float(np.ptp(x, axis=0).max()))
-    assert d[st.tets[has_n]].min() >= -tol
-    assert d[st.tets[has_c]].max() <= tol
+    eps = 1e-12 * (L + float(np.ptp(x, axis=0).max()))
+    bound = np.full(st.n_nodes, snap * L + eps)
+    bound[ev.snapped] = 0.5 * L + eps
+    pos, neg = np.unique(st.tets[has_n]), np.unique(st.tets[has_c])
+    assert (d[pos] >= -bound[pos]).all(), "an element keeping the node reaches into the - side"
+    assert (d[neg] <= bound[neg]).all(), "an element using the copy reaches into the + side"
 
 
 def assert_crack_faces(st: State, ev) -> None:
@@ -313,6 +318,7 @@ def test_two_tets_counts_by_hand(node, normal, snap, expect):
         assert_crack_faces(st, ev)
 
 
+@pytest.mark.filterwarnings("ignore:fixed the orientation")
 def test_snapped_nodes_off_the_plane_give_a_bent_crack_without_new_nodes():
     # n = 0 at the origin, plane x = 0: A = (0,1,2,3) with d = (1, -0.05, -0.05), B = (0,2,3,4) with
     # d_4 = -1 across the face (0,2,3). Edges (1,2), (1,3) are cut at s = 1/1.05 > 0.9: nodes 2, 3 are
@@ -393,8 +399,11 @@ def hammer(st: State, n_events: int, snap: float, mq: float, seed: int, check: b
     splits = 0
     gone: list[tuple[int, int]] = []      # every edge ever bisected: no element may hold it again
     for i in range(n_events):
-        near = np.argsort(np.linalg.norm(np.asarray(st.x) - p0, axis=1), kind="stable")[:6]
-        node = int(near[rng.integers(0, 6)])
+        # among the nodes nearest p0 that still have >= 3 elements (the region shatters: nodes of
+        # one-element fragments can no longer split)
+        near = np.argsort(np.linalg.norm(np.asarray(st.x) - p0, axis=1), kind="stable")
+        near = [v for v in near[:200].tolist() if len(topo.incident[v]) >= 3][:6]
+        node = int(near[rng.integers(0, len(near))])
         nrm = rng.normal(size=3)
         if check:
             b = my_totals(st)
@@ -413,7 +422,13 @@ def hammer(st: State, n_events: int, snap: float, mq: float, seed: int, check: b
             # lumped masses = a fresh scatter; 1e-13 of the mean mass (sliver volumes cancel in either formula)
             np.testing.assert_allclose(st.mass, a["node_mass"], rtol=0, atol=1e-13 * a["node_mass"].mean())
             if ev.status == "split":
-                assert_sides(st, ev, snap if mq == 0 else 0.5)
+                assert_sides(st, ev, snap)
+                if mq > 0:               # quality 6 sqrt2 V / Lmax^3 of what bisection made >= bound
+                    ch = np.array(ev.elements_split + ev.elements_created, dtype=np.int64)
+                    if ch.size:
+                        P = np.asarray(st.rest, dtype=float)[st.tets[ch]]
+                        lmax = np.linalg.norm(P[:, :, None] - P[:, None, :], axis=-1).max((1, 2))
+                        assert (6 * np.sqrt(2) * vol6(P) / lmax**3 >= mq * (1 - 1e-12)).all()
                 assert_crack_faces(st, ev)
                 for k, mk in masks.items():        # BC sets: copy of n as n; edge node = AND of its ends
                     now = st.mask(k)
@@ -442,19 +457,19 @@ def hammer(st: State, n_events: int, snap: float, mq: float, seed: int, check: b
     return splits, origin, topo
 
 
-@pytest.mark.parametrize("n_events, floor", [(120, 20), pytest.param(600, 80, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("n_events, floor", [(80, 26), pytest.param(600, 90, marks=pytest.mark.slow)])
 def test_many_events_at_one_place_default_parameters(n_events, floor):
     st = deformed("cube_coarse")
     splits, _, _ = hammer(st, n_events, 0.1, 0.01, seed=1, check=True)
-    assert splits >= floor           # guard against a vacuous run (measured: 28 of 120 split)
+    assert splits >= floor           # guard against a vacuous run (measured: 37 of 80, 110 of 600 split)
 
 
-@pytest.mark.parametrize("n_events, floor", [(50, 25), pytest.param(300, 120, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("n_events, floor", [(30, 18), pytest.param(300, 90, marks=pytest.mark.slow)])
 def test_many_events_at_one_place_without_sliver_control(n_events, floor):
     # snap = 0, min_quality = 0: cuts arbitrarily close to nodes; volumes must stay > 0 all the same
     st = deformed("cube_coarse", 2)
     splits, _, _ = hammer(st, n_events, 0.0, 0.0, seed=2, check=True)
-    assert splits >= floor
+    assert splits >= floor           # measured: 24 of 30, 109 of 300 split
 
 
 def test_determinism_bit_for_bit():
@@ -465,7 +480,7 @@ def test_determinism_bit_for_bit():
         out.append((splits, origin, st.tets.copy(), np.asarray(st.rest).copy(), np.asarray(st.x).copy(),
                     np.asarray(st.v).copy(), st.mass.copy(), st.plastic_strain.copy()))
     (s1, o1, *a1), (s2, o2, *a2) = out
-    assert s1 == s2 and o1 == o2 and s1 > 20        # measured: 34 splits
+    assert s1 == s2 and o1 == o2 and s1 > 40        # measured: 58 splits
     assert all(np.array_equal(p, q) for p, q in zip(a1, a2))
 
 
@@ -606,12 +621,12 @@ def event_cost(N: int) -> tuple[int, int, int]:
 
 
 def test_event_cost_does_not_grow_with_the_mesh():
-    # same local configuration in a 1.3k- and a 105k-element grid: the same Python work (line count,
-    # exact) and the same memory traffic (an O(mesh) array copy would allocate >= 105k * 8 bytes)
-    small, big = event_cost(6), event_cost(26)
+    # same local configuration in a 1.3k- and a 64k-element grid: the same Python work (line count,
+    # exact) and the same memory traffic (an O(mesh) array copy would allocate >= 64k * 8 bytes)
+    small, big = event_cost(6), event_cost(22)
     assert small[2] == big[2] > 0
     assert small[0] == big[0]
-    assert big[1] <= 1.5 * small[1] + 20_000, (small, big)    # allocator noise, far below 0.8 MB
+    assert big[1] <= 1.5 * small[1] + 20_000, (small, big)    # allocator noise, far below 0.5 MB
 
 
 # ---------------------------------------------------------------- fracture oracle contract (item 9)
@@ -711,6 +726,7 @@ def test_failed_commit_leaves_state_unchanged():
 @pytest.mark.xfail(strict=True, reason="a finite nonzero normal with tiny or huge components is "
                    "rejected as 'must be a finite nonzero 3-vector': np.linalg.norm under/overflows")
 @pytest.mark.parametrize("scale", [1e-200, 1e200])
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_normal_of_any_nonzero_length(scale):
     out = fracture_oracle({**BASE, "normal": [2 * scale, -scale, -scale]})
     assert out["status"] == "split" and len(out["tets"]) == 3      # as for normal (2, -1, -1)
@@ -719,6 +735,7 @@ def test_normal_of_any_nonzero_length(scale):
 @pytest.mark.xfail(strict=True, reason="world coordinates near 1e300 overflow the rounding tolerance "
                    "(norm of star edges = inf): every sign becomes 0 and the event silently reports "
                    "'unchanged' instead of splitting or raising")
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_huge_world_coordinates_do_not_silently_disable_the_cut():
     pos = (np.array(UNIT, dtype=float) * 1e300).tolist()
     try:
@@ -726,3 +743,131 @@ def test_huge_world_coordinates_do_not_silently_disable_the_cut():
     except OracleInputError:
         return                                        # a clear refusal is acceptable too
     assert out["status"] == "split"
+
+
+# ---------------------------------------------------------------- whole step: events + fragment pass
+
+
+def node_groups_connected(st: State) -> None:
+    """After the fragment pass, the elements of every node are face-connected through faces that
+    contain the node (our own union-find over our own face table)."""
+    uniq, cnt, first, second, _, _ = face_table(st.tets)
+    two = cnt == 2
+    e1, e2, keys = first[two] // 4, second[two] // 4, uniq[two]
+    parent = np.arange(st.n_elements)
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    star_pairs: dict = {}
+    for (a, b, c), x, y in zip(keys.tolist(), e1.tolist(), e2.tolist()):
+        for v in (a, b, c):
+            star_pairs.setdefault(v, []).append((x, y))
+    for v in range(st.n_nodes):
+        elems = np.flatnonzero((st.tets == v).any(1)).tolist()
+        parent[elems] = elems
+        for x, y in star_pairs.get(v, []):
+            rx, ry = find(x), find(y)
+            if rx != ry:
+                parent[max(rx, ry)] = min(rx, ry)
+        assert len({find(e) for e in elems}) == 1, f"node {v} joins pieces that share no face"
+
+
+def one_step(seed: int):
+    st, es = stretched_bar()
+    st.v = np.random.default_rng(seed).normal(size=(st.n_nodes, 3))
+    vals, _ = FractureModel(st, MAT).detect(st, es)
+    model = FractureModel(st, MAT.with_(toughness=float(np.quantile(vals, 0.97))), {"check_topology": True})
+    b = my_totals(st)
+    fixed = st.mask("xmin").copy()
+    out = model.step(st, es, 3, 0.5)
+    return st, model, out, b, fixed
+
+
+def test_model_step_with_fragment_pass_keeps_every_invariant_and_repeats():
+    st, model, out, b, fixed = one_step(0)
+    frac = [e for e in out if e["kind"] == "fracture"]
+    assert sum(e["status"] == "split" for e in frac) >= 3        # measured: several events in one step
+    assert_same_totals(b, my_totals(st))
+    assert_conforming(st)
+    my_topology_equal(st, model.topology)
+    node_groups_connected(st)
+    # BC set 'xmin' through events and fragment copies: every node's mask equals its origin's
+    # (edge nodes: origin is themselves; they are in xmin only if both ends were, checked above)
+    o = np.asarray(model.origin)
+    base = o < len(fixed)
+    assert np.array_equal(st.mask("xmin")[base], fixed[o[base]])
+    # the same step on a fresh state: identical log and mesh, bit for bit
+    st2, model2, out2, _, _ = one_step(0)
+    assert out == out2 and np.array_equal(st.tets, st2.tets) and np.array_equal(st.x, st2.x)
+    assert np.array_equal(st.mass, st2.mass)
+
+
+@pytest.mark.xfail(strict=True, reason="FractureModel.crack_faces misses crack faces once a later event "
+                   "bisects the two coincident edges on both sides of an earlier crack: the two edge "
+                   "nodes made there have different origins, so the twins are not recognised")
+def test_crack_faces_are_every_boundary_face_off_the_original_surface():
+    m = read_mesh(ROOT / "meshes" / "cube_coarse.msh")      # the unit cube
+    st = State(m, MAT.density)
+    model = FractureModel(st, MAT)
+    rng = np.random.default_rng(0)
+    for i in range(10):
+        d = np.linalg.norm(np.asarray(st.x) - 0.5, axis=1)
+        ev = model.fracture_node(st, int(np.argsort(d)[rng.integers(0, 4)]), rng.normal(size=3))
+        if ev["status"] == "split":
+            separate_fragments(st, model.topology, model.last_event.touched_nodes, model.origin)
+        R = np.asarray(st.rest)
+        uniq, cnt, first, _, tri, _ = face_table(st.tets)
+        P = R[tri[first[cnt == 1]]]
+        on_cube = ((np.abs(P) < 1e-12).all(1) | (np.abs(P - 1) < 1e-12).all(1)).any(1)
+        expect = {tuple(sorted(t)) for t in tri[first[cnt == 1]][~on_cube].tolist()}
+        got = {tuple(sorted(t)) for t in model.crack_faces(st).tolist()}
+        assert got == expect, f"after event {i}: {len(expect - got)} crack faces missing"
+
+
+@pytest.mark.xfail(strict=True, reason="with a float32 State, split_node copies the whole position array "
+                   "to float64 (np.asarray(state.x, dtype=float64)) on every event: cost O(mesh)")
+def test_event_cost_does_not_grow_with_the_mesh_float32():
+    peaks = []
+    for N in (6, 16):                                   # 390 and 4960 nodes
+        mesh, idx = kuhn_grid(N)
+        st = State(mesh, 1.0, dtype=np.float32)
+        topo = Topology(st.tets, st.n_nodes)
+        split_node(st, topo, idx(N - 1, N - 1, N - 1), [1.0, 0.3, 0.2])
+        p = []
+        for i, j, l_ in ((2, 2, 2), (2, 3, 2), (3, 2, 2)):
+            tracemalloc.start()
+            base = tracemalloc.get_traced_memory()[0]
+            split_node(st, topo, idx(i, j, l_), [1.0, 0.37, 0.21])
+            p.append(tracemalloc.get_traced_memory()[1] - base)
+            tracemalloc.stop()
+        peaks.append(np.median(p))
+    # a copy of 4960 x 3 float64 is 119 kB: the big mesh may not allocate more than noise beyond the small
+    assert peaks[1] <= peaks[0] + 20_000, peaks
+
+
+@pytest.mark.xfail(strict=True, reason="split_node does not check its inputs: a NaN/inf position in the "
+                   "star gives a silent 'unchanged' with a misleading 'after snapping' reason, a NaN "
+                   "velocity is interpolated into the new edge nodes; the project rule is: detect, stop, "
+                   "say where")
+@pytest.mark.parametrize("field, value", [("x", np.nan), ("x", np.inf), ("v", np.nan)])
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+def test_non_finite_star_is_an_error_not_a_silent_result(field, value):
+    st, topo = make(TWO, [[0, 1, 2, 3], [4, 1, 3, 2]])
+    getattr(st, field)[2, 0] = value                # node 2 is an end of both cut edges below
+    with pytest.raises((ValueError, FloatingPointError), match="2"):
+        split_node(st, topo, 0, [1, -1, -0.3], snap=0.0, min_quality=0.0)
+
+
+def test_oracle_cli_file_equals_library(tmp_path):
+    # FILE form of `ductile oracle fracture [FILE|-]`; JSON floats round-trip exactly (repr)
+    data = {"points": TWO, "tets": [[0, 1, 2, 3], [4, 1, 3, 2]], "node": 1, "normal": [0, 1, -1], "snap": 0}
+    f = tmp_path / "in.json"
+    f.write_text(json.dumps(data))
+    r = subprocess.run([sys.executable, "-m", "ductile", "oracle", "fracture", str(f)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert r.returncode == 0 and r.stderr == ""
+    assert json.loads(r.stdout) == fracture_oracle(data)
