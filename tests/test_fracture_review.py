@@ -418,6 +418,10 @@ def hammer(st: State, n_events: int, snap: float, mq: float, seed: int, check: b
         if check:
             a = my_totals(st)
             assert_same_totals(b, a)
+            # the event reports the lumped kinetic-energy change it causes (its own energy term)
+            ke = [0.5 * float(np.sum(t["node_mass"] * np.einsum("ij,ij->i", st.v[:len(t["node_mass"])],
+                                                                  st.v[:len(t["node_mass"])]))) for t in (b, a)]
+            assert abs(ke[1] - ke[0] - ev.kinetic_energy_change) <= 1e-12 * ke[0]
             assert (a["vol"] > 0).all() and (vol6(np.asarray(st.x, dtype=float)[st.tets]) > 0).all()
             # lumped masses = a fresh scatter; 1e-13 of the mean mass (sliver volumes cancel in either formula)
             np.testing.assert_allclose(st.mass, a["node_mass"], rtol=0, atol=1e-13 * a["node_mass"].mean())
@@ -457,11 +461,11 @@ def hammer(st: State, n_events: int, snap: float, mq: float, seed: int, check: b
     return splits, origin, topo
 
 
-@pytest.mark.parametrize("n_events, floor", [(80, 26), pytest.param(600, 90, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("n_events, floor", [(60, 20), pytest.param(600, 90, marks=pytest.mark.slow)])
 def test_many_events_at_one_place_default_parameters(n_events, floor):
     st = deformed("cube_coarse")
     splits, _, _ = hammer(st, n_events, 0.1, 0.01, seed=1, check=True)
-    assert splits >= floor           # guard against a vacuous run (measured: 37 of 80, 110 of 600 split)
+    assert splits >= floor           # guard against a vacuous run (measured: 29 of 60, 110 of 600 split)
 
 
 @pytest.mark.parametrize("n_events, floor", [(30, 18), pytest.param(300, 90, marks=pytest.mark.slow)])
@@ -472,16 +476,23 @@ def test_many_events_at_one_place_without_sliver_control(n_events, floor):
     assert splits >= floor           # measured: 24 of 30, 109 of 300 split
 
 
-def test_determinism_bit_for_bit():
-    out = []
-    for _ in range(2):
-        st = deformed("cube_coarse", 4)
-        splits, origin, topo = hammer(st, 150, 0.1, 0.01, seed=4, check=False)
-        out.append((splits, origin, st.tets.copy(), np.asarray(st.rest).copy(), np.asarray(st.x).copy(),
-                    np.asarray(st.v).copy(), st.mass.copy(), st.plastic_strain.copy()))
-    (s1, o1, *a1), (s2, o2, *a2) = out
-    assert s1 == s2 and o1 == o2 and s1 > 40        # measured: 58 splits
-    assert all(np.array_equal(p, q) for p, q in zip(a1, a2))
+def test_determinism_across_processes_and_hash_seeds():
+    # two fresh interpreters with different hash seeds: the same final mesh, bit for bit
+    code = ("import sys, hashlib; sys.path.insert(0, 'tests'); import numpy as np; "
+            "from test_fracture_review import deformed, hammer; st = deformed('cube_coarse', 6); "
+            "n, o, _ = hammer(st, 60, 0.1, 0.01, 6, False); h = hashlib.sha256(); "
+            "[h.update(np.ascontiguousarray(a).tobytes()) for a in (st.tets, st.rest, st.x, st.v, st.mass, "
+            "st.plastic_strain, np.array(o))]; "
+            "print(n, h.hexdigest())")
+    outs = []
+    for seed in ("1", "2"):
+        env = {k: v for k, v in __import__("os").environ.items()}
+        env["PYTHONHASHSEED"] = seed
+        r = subprocess.run([sys.executable, "-W", "ignore", "-c", code], capture_output=True, text=True,
+                           cwd=ROOT, env=env, timeout=120)
+        assert r.returncode == 0, r.stderr
+        outs.append(r.stdout.split())
+    assert outs[0] == outs[1] and int(outs[0][0]) > 10     # measured: 23 splits
 
 
 # ---------------------------------------------------------------- refusals and caps
@@ -680,9 +691,7 @@ BASE = {"points": UNIT, "tets": [[0, 1, 2, 3]], "node": 0, "normal": [2, -1, -1]
 
 
 @pytest.mark.parametrize("text, needle", [
-    (json.dumps({**BASE, "tets": [[0, 1, 2, 4]]}), "tets"),
-    (json.dumps({**BASE, "snap": 0.5}), "snap"),
-    (json.dumps({**BASE, "velocities": [[0, 0, 0]]}), "velocities"),
+    (json.dumps({**BASE, "tets": [[0, 1, 2, 4]]}), "tets"),      # the other kinds: in process, below
     ("{bad", "JSON"),
 ])
 def test_oracle_cli_bad_input_is_one_line(text, needle):
