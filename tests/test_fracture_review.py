@@ -880,3 +880,38 @@ def test_oracle_cli_file_equals_library(tmp_path):
                        capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert r.returncode == 0 and r.stderr == ""
     assert json.loads(r.stdout) == fracture_oracle(data)
+
+
+def many_events_then_fragment_pass(trial: int) -> int:
+    """Up to 30 events in one 'step' (touched nodes wait, as in FractureModel.step), then one fragment
+    pass over the union of the events' fragment candidates; returns the number of splits."""
+    st = deformed("cube_coarse", trial % 4)
+    topo = Topology(st.tets, st.n_nodes)
+    rng = np.random.default_rng(trial)
+    origin = list(range(st.n_nodes))
+    cand, touched, splits = set(), set(), 0
+    p0 = rng.uniform(0.3, 0.7, 3)
+    for _ in range(30):
+        near = np.argsort(np.linalg.norm(np.asarray(st.x) - p0, axis=1))[:12]
+        node = int(near[rng.integers(0, 12)])
+        if node in touched:
+            continue
+        ev = split_node(st, topo, node, rng.normal(size=3))
+        touched.update(ev.touched_nodes)
+        touched.add(node)
+        if ev.status == "split":
+            splits += 1
+            origin += [int(q) for q in ev.new_nodes] + [origin[node]]
+            cand.update(ev.fragment_candidates)
+    b = my_totals(st)
+    separate_fragments(st, topo, sorted(cand), origin)
+    assert_same_totals(b, my_totals(st))
+    node_groups_connected(st)             # no node left joining pieces that share no face
+    my_topology_equal(st, topo)
+    return splits
+
+
+@pytest.mark.parametrize("trials", [range(3), pytest.param(range(3, 200), marks=pytest.mark.slow)])
+def test_fragment_candidates_suffice_after_many_events_in_one_step(trials):
+    # measured: 8 splits in the 3 default trials; 200 trials (slow) leave no face-disconnected star
+    assert sum(many_events_then_fragment_pass(t) for t in trials) >= len(trials)
