@@ -559,8 +559,10 @@ def test_max_elements_cap_binds_and_is_logged():
     model = FractureModel(st, MAT.with_(toughness=tau), {"max_elements": m0})
     out = model.step(st, es, 0, 0.0)
     assert st.n_elements == m0                       # the cap holds exactly
-    refused = [e for e in out if e.get("status") == "refused"]
-    assert refused and all(e["cap"] == "max_elements" and e["elements_created"] == 0 for e in refused)
+    # the binding cap is logged: a refused event or (since the budget stops the step at the
+    # first refusal) a cap record; neither created an element
+    capped = [e for e in out if e.get("cap") == "max_elements"]
+    assert capped and all(not e.get("elements_created") for e in capped)
 
 
 @pytest.mark.xfail(strict=True, reason="max_elements refuses an event that creates no element "
