@@ -271,9 +271,6 @@ class FractureModel:
             if self.max_events_per_step is not None and n_events >= self.max_events_per_step:
                 out.append(self._cap_entry("max_events_per_step", step, t, order[i:].tolist(), touched))
                 break
-            if self.max_elements is not None and state.n_elements >= self.max_elements:
-                out.append(self._cap_entry("max_elements", step, t, order[i:].tolist(), touched))
-                break
             d = self.fracture_node(state, node, vecs[node], step=step, t=t, eigenvalue=float(vals[node]))
             touched.update(self.last_event.touched_nodes)
             touched.add(node)

@@ -132,7 +132,10 @@ def fracture_oracle(data: dict) -> dict:
         raise OracleInputError(f"node: {node} belongs to no element")
     state = State(mesh, 1.0, x=x, v=v)
     topo = Topology(state.tets, state.n_nodes)
-    ev = split_node(state, topo, node, np.array(nrm, dtype=np.float64), float(snap), float(mq))
+    try:
+        ev = split_node(state, topo, node, np.array(nrm, dtype=np.float64), float(snap), float(mq))
+    except ValueError as e:
+        raise OracleInputError(f"positions: {e}") from None
     origin = list(range(n))
     status = ev.status if ev.status == "split" else "unchanged"
     if ev.status == "split":

@@ -98,8 +98,8 @@ class Event:
     crack_faces : (c, 3) int array
         Triangles on the crack, once for each side, outward for their element.
     touched_nodes : list of int
-        Every node of an element split, created or moved, plus ``node`` and
-        its copy (they wait for the next force evaluation).
+        ``node``, its copy and every node of an element split or created
+        (spec section 7: they wait for the next force evaluation).
     fragment_candidates : list of int
         The nodes of the elements moved to the copy, plus ``node`` and the
         copy: the only nodes whose elements can have fallen into several
@@ -164,10 +164,11 @@ class _Plan:
 
 def _unit(normal: np.ndarray) -> np.ndarray:
     nrm = np.asarray(normal, dtype=np.float64).reshape(3)
-    ln = float(np.linalg.norm(nrm))
-    if not np.isfinite(ln) or ln == 0.0:
+    big = float(np.abs(nrm).max())
+    if not np.isfinite(big) or big == 0.0:
         raise ValueError(f"plane normal must be a finite nonzero 3-vector, got {nrm.tolist()}")
-    return nrm / ln
+    nrm = nrm / big                       # scale first: the norm of tiny or huge components under/overflows
+    return nrm / np.linalg.norm(nrm)
 
 
 def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
@@ -182,8 +183,11 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
     xw = np.asarray(state.x, dtype=np.float64)
     p = xw[node]
     d_arr = (xw[others] - p) @ nrm
-    pts = xw[tets_all[star]]
-    scale = float(np.linalg.norm(pts[:, :, None, :] - pts[:, None, :, :], axis=-1).max())
+    pts = xw[tets_all[star]].reshape(-1, 3)
+    scale = float(np.ptp(pts, axis=0).max())       # no squares: finite for any finite coordinates
+    if not (np.isfinite(scale) and np.all(np.isfinite(d_arr))):
+        raise ValueError(f"non-finite world positions or distances around node {node} "
+                         f"(coordinates too large or not finite)")
     tol = PLANE_RTOL * scale
     d = dict(zip(others, d_arr.tolist()))
     d[node] = 0.0
@@ -274,11 +278,11 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
             def coord(table: np.ndarray, extra: dict[int, np.ndarray], v: int) -> np.ndarray:
                 return extra[v] if v >= n0 else table[v]
             R = np.array([[coord(rest, coords_r, v) for v in tets[e]] for e in made], dtype=np.float64)
-            X = np.array([[coord(xw, coords_x, v) for v in tets[e]] for e in made], dtype=np.float64)
+            X = np.array([[coord(xw, coords_x, v) for v in tets[e]] for e in made], dtype=np.float64) / scale
             qual = el.quality(R)
             vol_w = el.signed_volumes(X)
             par = [parent.get(e, e) for e in made]
-            vol_w_parent = el.signed_volumes(xw[tets_all[par]])
+            vol_w_parent = el.signed_volumes(xw[tets_all[par]] / scale)
             ok = (qual >= min_quality) & (qual > 0) & (np.sign(vol_w) == np.sign(vol_w_parent)) & (vol_w != 0)
             for e, good in zip(made, ok.tolist()):
                 if not good:
@@ -392,16 +396,30 @@ def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap
     plan, reason, snapped, sign, _ = _plan(state, topo, node, nrm, snap, min_quality)
     if plan is None:
         return Event("unchanged", reason, node, nrm, snapped=snapped, signs=sign)
-    if max_elements is not None and state.n_elements + len(plan.new_ids) > max_elements:
+    if max_elements is not None and plan.new_ids and state.n_elements + len(plan.new_ids) > max_elements:
         return Event("refused", f"max_elements cap ({max_elements}) binds: the event would make "
                      f"{state.n_elements + len(plan.new_ids)} elements", node, nrm, snapped=snapped, signs=sign)
     # ---- commit ----
-    touched = {node, plan.copy}
+    # nodes whose mass changes: every node of an element changed or created, before and after
+    massed = {node, plan.copy}
     for t in plan.tets.values():
-        touched.update(t)
+        massed.update(t)
     for t in plan.original.values():
-        touched.update(t)
-    before = sorted(v for v in touched if v < state.n_nodes)
+        massed.update(t)
+    # nodes that wait for the next force evaluation (spec section 7): the failing node, its copy and
+    # every node of an element split or created
+    touched = {node, plan.copy}
+    for e in plan.split:
+        touched.update(plan.tets[e])
+        touched.update(plan.original[e])
+    for f in plan.new_ids:
+        touched.update(plan.tets[f])
+    before = sorted(v for v in massed if v < state.n_nodes)
+    changes = []
+    existing = sorted(plan.original)
+    changes += [(e, plan.original[e], plan.tets[e]) for e in existing]
+    changes += [(f, None, plan.tets[f]) for f in plan.new_ids]
+    topo.validate(changes)                # raises before anything is changed (atomic event)
     ke_before = 0.5 * float(np.sum(state.mass[before] * np.einsum("ij,ij->i", state.v[before], state.v[before])))
     ea = np.array([c[0] for c in plan.cuts], dtype=np.int64)
     eb = np.array([c[1] for c in plan.cuts], dtype=np.int64)
@@ -410,21 +428,18 @@ def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap
     copy = int(state.add_nodes(np.array([node]))[0])
     assert copy == plan.copy
     topo.add_nodes(len(ea) + 1)
-    changes = []
-    existing = sorted(plan.original)
     if existing:
         state.set_element_nodes(np.array(existing), np.array([plan.tets[e] for e in existing]))
-        changes += [(e, plan.original[e], plan.tets[e]) for e in existing]
     if plan.new_ids:
         ids = state.add_elements(np.array([plan.tets[f] for f in plan.new_ids]),
                                  np.array([plan.parent[f] for f in plan.new_ids]))
         assert ids.tolist() == plan.new_ids
-        changes += [(f, None, plan.tets[f]) for f in plan.new_ids]
     topo.update(changes)
+    massed_sorted = sorted(massed)
     touched_sorted = sorted(touched)
-    state.recompute_mass(touched_sorted, topo.incident)
-    ke_after = 0.5 * float(np.sum(state.mass[touched_sorted]
-                                  * np.einsum("ij,ij->i", state.v[touched_sorted], state.v[touched_sorted])))
+    state.recompute_mass(massed_sorted, topo.incident)
+    ke_after = 0.5 * float(np.sum(state.mass[massed_sorted]
+                                  * np.einsum("ij,ij->i", state.v[massed_sorted], state.v[massed_sorted])))
     cand = {node, copy}
     for e in plan.moved:
         cand.update(plan.tets[e])

@@ -142,6 +142,25 @@ class Topology:
             if len(self.faces[key]) > 2:
                 raise TopologyError(f"face {list(key)} is shared by {len(self.faces[key])} elements")
 
+    def validate(self, changes: Iterable[tuple[int, Sequence[int] | None, Sequence[int]]]) -> None:
+        """Check that :meth:`update` with ``changes`` would keep every face on at most two elements.
+
+        Changes nothing; raises :class:`TopologyError` otherwise (so that a
+        caller can refuse an event before touching its own arrays).
+        """
+        removed: dict[FaceKey, set[int]] = {}
+        added: dict[FaceKey, set[int]] = {}
+        for e, old, new in changes:
+            if old is not None:
+                for key in _face_set(old):
+                    removed.setdefault(key, set()).add(e)
+            for key in _face_set(new):
+                added.setdefault(key, set()).add(e)
+        for key, add in added.items():
+            now = (self.faces.get(key, set()) - removed.get(key, set())) | add
+            if len(now) > 2:
+                raise TopologyError(f"face {list(key)} would be shared by {len(now)} elements")
+
     def star_groups(self, node: int, tets: np.ndarray) -> list[list[int]]:
         """Elements at ``node`` grouped by connection through faces that contain ``node``.
 

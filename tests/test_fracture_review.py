@@ -537,8 +537,6 @@ def test_max_elements_cap_binds_and_is_logged():
     assert refused and all(e["cap"] == "max_elements" and e["elements_created"] == 0 for e in refused)
 
 
-@pytest.mark.xfail(strict=True, reason="max_elements refuses an event that creates no element "
-                   "(pure replication) when the mesh already exceeds the cap; the count would not grow")
 def test_max_elements_does_not_refuse_an_event_that_adds_no_element():
     st, topo = make(TWO, [[0, 1, 2, 3], [4, 1, 3, 2]])
     # node 1, plane = shared face: replication only, 0 new elements; the mesh already has 2 > 1
@@ -546,9 +544,6 @@ def test_max_elements_does_not_refuse_an_event_that_adds_no_element():
     assert ev.status == "split" and st.n_elements == 2
 
 
-@pytest.mark.xfail(strict=True, reason="touched_nodes also holds every node of elements merely moved "
-                   "to the copy; spec section 7 defers only the failing node, its copy and the nodes of "
-                   "elements split or created")
 def test_touched_nodes_are_the_spec_list():
     st, topo = make(TWO, [[0, 1, 2, 3], [4, 1, 3, 2]])
     ev = split_node(st, topo, 1, [1, 1, 1])          # no element split or created; A moved to the copy
@@ -697,8 +692,6 @@ def test_oracle_rejects_overlapping_elements_in_one_line():
     assert r.returncode == 2 and len(lines) == 1 and "tets" in lines[0], r.stderr
 
 
-@pytest.mark.xfail(strict=True, reason="split_node is not atomic: a TopologyError in topo.update leaves "
-                   "State with the new nodes and elements of the aborted event")
 def test_failed_commit_leaves_state_unchanged():
     st, _ = make(UNIT, [[0, 1, 2, 3]])
     st.add_elements([[0, 1, 2, 3]], [0])      # a duplicate element behind TetMesh's back (it refuses them)
@@ -709,17 +702,12 @@ def test_failed_commit_leaves_state_unchanged():
     assert (st.n_nodes, st.n_elements) == (n0, m0)
 
 
-@pytest.mark.xfail(strict=True, reason="a finite nonzero normal with tiny or huge components is "
-                   "rejected as 'must be a finite nonzero 3-vector': np.linalg.norm under/overflows")
 @pytest.mark.parametrize("scale", [1e-200, 1e200])
 def test_normal_of_any_nonzero_length(scale):
     out = fracture_oracle({**BASE, "normal": [2 * scale, -scale, -scale]})
     assert out["status"] == "split" and len(out["tets"]) == 3      # as for normal (2, -1, -1)
 
 
-@pytest.mark.xfail(strict=True, reason="world coordinates near 1e300 overflow the rounding tolerance "
-                   "(norm of star edges = inf): every sign becomes 0 and the event silently reports "
-                   "'unchanged' instead of splitting or raising")
 def test_huge_world_coordinates_do_not_silently_disable_the_cut():
     pos = (np.array(UNIT, dtype=float) * 1e300).tolist()
     try:
