@@ -232,7 +232,7 @@ SHEAR_CUBE = 0.2
                     "the crack normal is the eigenvector of a sum of outer products of element forces, "
                     "each F sigma+ grad(phi); in the homogeneous state they all point along the principal "
                     "tensile direction, so only the dynamic (ramp) oscillation about it rotates the "
-                    "normal: 2 degrees at a ramp to onset of 6 (quick) or 20 wave transits"),
+                    "normal: 2 degrees at a ramp to onset of 6 (quick) or 10 wave transits"),
               Check("cauchy_angle_to_45_deg", 1.0,
                     "the applied state's principal direction is (1,1,0)/sqrt2 exactly (F symmetric, "
                     "commuting with S); the body's mean F deviates by the rigid rotation the dead loads "
@@ -240,7 +240,7 @@ SHEAR_CUBE = 0.2
               ], quick=True)
 def fracture_onset_shear(ctx: Context) -> Outcome:
     mat = preset("demo_brittle")
-    h = 0.07 if ctx.quick else 0.035
+    h = 0.07 if ctx.quick else 0.025  # gmsh gives ~1150 tets for this cube at every h in 0.035..0.07
     a = SHEAR_CUBE
     mesh = box_mesh((a, a, a), h, str(ctx.workdir))
     # onset shear traction predicted from the linear estimate at a small load, to size the ramp
@@ -251,7 +251,7 @@ def fracture_onset_shear(ctx: Context) -> Outcome:
     P = Fg @ (lambda E: mat.lam * np.trace(E) * np.eye(3) + 2 * mat.mu * E)(0.5 * (Fg.T @ Fg - np.eye(3)))
     t_pred = P[0, 1] * mat.toughness / z
     c = math.sqrt((mat.lam + 2 * mat.mu) / mat.density)
-    transits = 12 if ctx.quick else 40
+    transits = 12 if ctx.quick else 20
     ramp = transits * a / c  # the traction reaches 2 x the predicted onset after this many wave transits
     conds = [Traction(Group("xmax"), value=(0, 2 * t_pred, 0), ramp_time=ramp),
              Traction(Group("xmin"), value=(0, -2 * t_pred, 0), ramp_time=ramp),

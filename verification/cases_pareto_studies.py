@@ -142,8 +142,12 @@ def _h_eff(mesh) -> float:
 
 
 def _pareto_figure(points: list[dict], title: str, xlabel: str = "wall time [s]", ylabel: str = "error",
-                   floor: float = 1e-5):
-    """All points by knob on log-log axes with the Pareto front; errors below ``floor`` are drawn at it."""
+                   floor: float = 1e-5, off_front: tuple[str, ...] = ()):
+    """All points by knob on log-log axes with the Pareto front; errors below ``floor`` are drawn at it.
+
+    Knobs in ``off_front`` (errors against another reference) are drawn but not part of the front.
+    Returns the figure and the front's indices into ``points``.
+    """
     import matplotlib.pyplot as plt
 
     points = [dict(p, error=max(p["error"], floor)) for p in points]
@@ -157,7 +161,8 @@ def _pareto_figure(points: list[dict], title: str, xlabel: str = "wall time [s]"
                   alpha=0.8, label=kb)
         for p in ps:
             ax.annotate(p["label"], (p["wall_s"], p["error"]), fontsize=6, xytext=(3, 3), textcoords="offset points")
-    fr = pareto_front([p["wall_s"] for p in points], [p["error"] for p in points])
+    on = [i for i, p in enumerate(points) if p["knob"] not in off_front]
+    fr = np.array(on)[pareto_front([points[i]["wall_s"] for i in on], [points[i]["error"] for i in on])]
     ax.step([points[i]["wall_s"] for i in fr], [points[i]["error"] for i in fr], where="post", color="k", lw=2,
             alpha=0.4, label="Pareto front")
     ax.set_xlabel(xlabel)
@@ -376,8 +381,8 @@ def pareto_fracture(ctx: Context) -> Outcome:
     remesh = [p["error"] for p in pts if p["knob"] in ("base", "snap", "min_quality")]
     dyn = [abs(p["crack_area"] - base["crack_area"]) / base["crack_area"] for p in pts
            if p["knob"] in ("dt", "integrator", "float32")]
-    fig, fr = _pareto_figure([p for p in pts], "speed/accuracy: crack growth in the tension bar",
-                             ylabel="crack area error vs reference")
+    fig, fr = _pareto_figure(pts, "speed/accuracy: crack growth in the tension bar",
+                             ylabel="crack area error vs reference", off_front=("h (vs finest h)",))
     measured = {"remesh_area_error": max(remesh), "dynamics_area_change": max(dyn),
                 "snap_dt_gain": sd[0.3] / sd[0.05], "quality_dt_gain": qd[0.1] / qd[0.003]}
     return Outcome(measured, {"reference": ref_p, "points": pts, "front": [pts[i]["label"] for i in fr],

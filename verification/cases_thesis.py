@@ -11,7 +11,7 @@ second:
 The 2 FPS at 386 elements came from rebuilding all neighbour relations with
 an O(t^2) loop after every crack (thesis 4.3). Here the same cube (edge
 0.1 m, ``demo_brittle`` with a low toughness) has its eight corners driven
-radially outward (a uniform expansion, so every element is in tension and
+radially outward at ``STAGES_RATE`` (a uniform expansion, so every element is in tension and
 keeps being loaded after each crack: copies of a driven corner stay
 driven) and is stepped with the full physics: forces with viscosity, the
 tensile/compressive split, separation tensors, fracture events with local
@@ -48,7 +48,10 @@ THESIS = [(5, 8, 1800.0), (17, 15, 1000.0), (65, 44, 300.0), (386, 137, 2.0)]
 THESIS_MACHINE = "AMD Ryzen 7 1800X, Unity, 10 fixed updates/s"
 EDGE = 0.1
 TOUGHNESS = 25.0
-EXPANSION_RATE = 1.0  # corner velocity = rate x (corner - centre) [1/s]
+EXPANSION_RATE = 1.0  # corner velocity = rate x (corner - centre) [1/s] (the golden trace uses it)
+#: The timed stage run expands faster: after the first cascade the slivers hold dt near 5e-6 s, and
+#: at 1/s the pieces fly apart before the cube passes the thesis' 386 elements.
+STAGES_RATE = 5.0
 STAGE_STEPS = 20
 
 
@@ -113,7 +116,7 @@ def fracture_stages(max_elements: int, max_steps: int) -> tuple[list[dict], dict
     step. The main run's steps that contained fracture events are timed as
     they happen (remeshing, topology, fragment pass, dt update included).
     """
-    sim = expanding_cube()
+    sim = expanding_cube(rate=STAGES_RATE)
     stages = []
     event_steps = []
 
@@ -217,6 +220,6 @@ def thesis_case_study(ctx: Context) -> Outcome:
     measured = {"stages": float(len(stages) - 1), "step_s_at_386": at386["median_step_s"],
                 "scaling_exponent": k}
     return Outcome(measured, {"machine": machine(), "thesis_machine": THESIS_MACHINE, "thesis": THESIS,
-                              "edge": EDGE, "toughness": TOUGHNESS, "expansion_rate": EXPANSION_RATE,
+                              "edge": EDGE, "toughness": TOUGHNESS, "expansion_rate": STAGES_RATE,
                               "stage_steps_timed": STAGE_STEPS, "stages": stages, "run": run,
                               "scaling": scaling, "scaling_exponent": k, "beside_thesis": beside}, fig)
