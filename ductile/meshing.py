@@ -39,6 +39,11 @@ def _session(h: float | None) -> Iterator[object]:
             gmsh.option.setNumber("Mesh.MeshSizeMin", 0.5 * h)
             gmsh.option.setNumber("Mesh.MeshSizeMax", h)
             gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+            # OCC gives every geometry point a size of about a tenth of the
+            # bounding-box diagonal; on bodies smaller than ~10 h that size,
+            # clamped to [0.5 h, h], overrode h (a 0.2 m cube had the same
+            # mesh for every h from 0.035 to 0.07). Sizes come from h alone.
+            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
         gmsh.model.add("ductile")
         try:
             yield gmsh

@@ -99,7 +99,8 @@ def _rel(mass: np.ndarray, a: np.ndarray, ref: np.ndarray) -> float:
                     "the finest spatial error; |rate - 2| <= 0.2 over >= 4 levels"),
               Check("levels", 4.0, "at least four levels", op=">=")], quick=True)
 def mms_space(ctx: Context) -> Outcome:
-    hs = [0.18, 0.13, 0.095, 0.07] + ([] if ctx.quick else [0.05])
+    # h = 0.18 (5 elements a side) is pre-asymptotic once gmsh honours h (rate 3.5 to the next level)
+    hs = [0.13, 0.11, 0.095, 0.07] + ([] if ctx.quick else [0.05])
     u_ex, _, _ = manufactured()
     rows = []
     for h in hs:
