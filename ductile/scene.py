@@ -25,8 +25,9 @@ from .material import PRESETS, Material, lame_from_young
 __all__ = ["SceneError", "Scene", "load_scene", "parse_scene", "builtin_scenes", "build_simulation",
            "DEFAULT_SCENE", "FIELDS"]
 
-#: The scene ``ductile run`` runs without arguments.
-DEFAULT_SCENE = "bar_pull"
+#: The scene ``ductile run`` runs without arguments: the bar torn apart by
+#: its grips (fracture on; ``bar_pull`` is the same bar without fracture).
+DEFAULT_SCENE = "bar_break"
 
 #: Output fields (VTU): node fields, then element fields.
 FIELDS = ("displacement", "velocity", "separation_eigenvalue",
@@ -433,7 +434,9 @@ def load_scene(scene: str | os.PathLike) -> Scene:
     f = _scene_dir() / f"{s}.toml"
     if not f.is_file():
         raise SceneError(f"unknown scene '{s}' (built-in: {', '.join(builtin_scenes())}; or give a .toml path)")
-    sc = parse_scene(f.read_text(), f"{s}.toml (built-in)", None)
+    # relative mesh paths of a built-in scene resolve in the package's scene folder
+    # (notched_bar_fracture.toml uses notched_bar.geo beside it)
+    sc = parse_scene(f.read_text(), f"{s}.toml (built-in)", f.parent)
     sc.path = Path(str(f))
     return sc
 
