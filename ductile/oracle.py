@@ -369,7 +369,7 @@ ORACLES: dict[str, tuple[str, str, str]] = {
     "element": ("ductile.oracle", "element_oracle",
                 "per-element F, strain, strain rate, stress, split and nodal forces"),
     "fracture": ("ductile.fracture_oracle", "fracture_oracle",
-                 "one fracture event: separation tensors, plane, local remeshing"),
+                 "one fracture event at a node with a given plane (local remeshing, node replication)"),
 }
 
 
