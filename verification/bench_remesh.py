@@ -94,7 +94,7 @@ def _events_on(mesh: TetMesh, n_events: int, seed: int = 0, snap: float = 0.1,
             "us_per_element_created": 1e6 * float(times.sum()) / max(made, 1)}
 
 
-def run(n_events: int = 30, h_small: float = 1 / 3, h_big: float = 0.036, seed: int = 0,
+def run(n_events: int = 30, h_small: float = 0.18, h_big: float = 0.036, seed: int = 0,
         repeats: int = 3) -> dict[str, Any]:
     """Time the event path on two gmsh unit cubes, element sizes ``h_small`` (~1k tets) and ``h_big`` (~100k).
 
