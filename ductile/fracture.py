@@ -179,8 +179,18 @@ class FractureModel:
     on_event : list of callables
         Called with each event dict as it happens (Python API hook).
     origin : list of int
-        For each node, the node of the initial mesh it was copied from, or
-        itself (nodes created on edges are their own origin).
+        For each node, the node of the initial mesh it was copied from, or,
+        for a node created on a cut edge, the first node created at the same
+        point of the same origin edge: a node made on edge ``(a, b)`` at
+        parameter ``t`` (measured from the end with the lower origin) shares
+        its origin with any earlier edge node of the key
+        ``(min(origin[a], origin[b]), max(...), t)``, so the two coincident
+        edge nodes made when the edges on both sides of a crack are bisected
+        are twins (and the faces they bound are recognised as crack faces).
+        Keyed by exact parameter, not by rest position: both sides compute
+        the parameter from bitwise equal distances (see
+        :mod:`ductile.remesh`), whereas interpolated rest positions may differ
+        in the last bit.
     """
 
     def __init__(self, state: State, material: Material, params: Mapping[str, Any] | None = None) -> None:
@@ -209,6 +219,7 @@ class FractureModel:
         self.last_separation = np.zeros(state.n_nodes)
         self.last_normals = np.zeros((state.n_nodes, 3))
         self.origin: list[int] = list(range(state.n_nodes))
+        self._edge_origin: dict[tuple[int, int, float], int] = {}
         self.kinetic_energy_change = 0.0
         self.last_event = None
         self.fragment_history: list[tuple[float, int]] = []
@@ -240,7 +251,7 @@ class FractureModel:
         d = {"kind": "fracture", "time": float(t), "step": int(step), "eigenvalue": float(eigenvalue),
              **ev.to_dict(), "cap": "max_elements" if ev.status == "refused" else None}
         if ev.status == "split":
-            self.origin.extend(int(q) for q in ev.new_nodes)
+            self._extend_edge_origins(ev)
             self.origin.append(self.origin[node])
             self.kinetic_energy_change += ev.kinetic_energy_change
             if self.check_topology:
@@ -248,6 +259,15 @@ class FractureModel:
         self.last_event = ev
         self._log(d)
         return d
+
+    def _extend_edge_origins(self, ev: Any) -> None:
+        """Append the origins of an event's edge nodes (see the ``origin`` attribute)."""
+        o = self.origin
+        for q, a, b, s, t in zip(ev.new_nodes.tolist(), ev.edge_a.tolist(), ev.edge_b.tolist(),
+                                 ev.edge_s.tolist(), ev.edge_t.tolist()):
+            oa, ob = o[a], o[b]
+            key = (oa, ob, s) if oa < ob else (ob, oa, t)
+            o.append(self._edge_origin.setdefault(key, int(q)))
 
     def step(self, state: State, es: ElementState, step: int, t: float) -> list[dict[str, Any]]:
         """Detect and process the fractures of one step; return the event dicts.

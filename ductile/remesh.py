@@ -10,7 +10,10 @@ normal ``normal`` (spec section 7) uses a single primitive, edge bisection
 2. **Candidate edges** are the edges of star elements that do not touch
    ``n``. An edge is *cut* when its ends have strictly opposite signs; its
    edge parameter is ``s = d_a / (d_a - d_b)`` measured from the lower node
-   id ``a``.
+   id ``a`` (``t = d_b / (d_b - d_a)``, the same cut measured from ``b``, is
+   recorded too). Each ``d_j`` is the same three-term expression for every
+   node, so two nodes at the same world position (the copies on the two
+   sides of a crack) get bitwise equal distances and parameters.
 3. **Snapping** (project rule, thresholds below): an end node whose cut
    point lies within ``snap`` (edge parameter) of it counts as on the plane
    (sign 0) *for all its edges*. All decisions come from the node signs, so
@@ -86,7 +89,10 @@ class Event:
         Index of the replica of ``node`` (``None`` unless split).
     new_nodes : (k,) int array
         Nodes created on cut edges, with ``edge_a``, ``edge_b``, ``edge_s``
-        their edge ends and parameters.
+        their edge ends and parameters (measured from ``edge_a``, the lower
+        id); ``edge_t`` is the same cut measured from ``edge_b``, computed
+        from the distances in the same way (not ``1 - edge_s``, which may
+        differ in the last bit), so callers can key a cut by either end.
     elements_split : list of int
         Existing elements a bisection changed.
     elements_created : list of int
@@ -118,6 +124,7 @@ class Event:
     edge_a: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     edge_b: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     edge_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    edge_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     elements_split: list[int] = field(default_factory=list)
     elements_created: list[int] = field(default_factory=list)
     elements_moved: list[int] = field(default_factory=list)
@@ -150,6 +157,7 @@ class _Plan:
     """A planned event on a local overlay of the mesh (nothing committed)."""
 
     cuts: list[tuple[int, int, float]]
+    cuts_t: list[float]                 # each cut's parameter measured from its upper end b
     tets: dict[int, list[int]]          # final connectivity of changed/new elements
     original: dict[int, list[int]]      # connectivity before the event (existing elements)
     parent: dict[int, int]              # new element -> existing element it inherits from
@@ -182,7 +190,10 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
     others = sorted({v for t in star_tets for v in t} - {node})
     xw = np.asarray(state.x, dtype=np.float64)
     p = xw[node]
-    d_arr = (xw[others] - p) @ nrm
+    dx = xw[others] - p
+    # written out (not a BLAS product, whose summation order may depend on the row): equal positions
+    # give bitwise equal distances
+    d_arr = dx[:, 0] * nrm[0] + dx[:, 1] * nrm[1] + dx[:, 2] * nrm[2]
     pts = xw[tets_all[star]].reshape(-1, 3)
     scale = float(np.ptp(pts, axis=0).max())       # no squares: finite for any finite coordinates
     if not (np.isfinite(scale) and np.all(np.isfinite(d_arr))):
@@ -344,7 +355,8 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
                     crack.append(pos_faces[key])
                     crack.append(tri)
     split = sorted(e for e in original if e < m0 and e in last_cut)
-    plan = _Plan(cuts=cuts, tets=tets, original=original, parent=parent, new_ids=new_ids, split=split,
+    cuts_t = [d[b] / (d[b] - d[a]) for a, b, _ in cuts]
+    plan = _Plan(cuts=cuts, cuts_t=cuts_t, tets=tets, original=original, parent=parent, new_ids=new_ids, split=split,
                  moved=moved, copy=copy, crack=crack, positive=positive, negative=negative)
     return plan, "", snapped, sign, d
 
@@ -424,6 +436,7 @@ def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap
     ea = np.array([c[0] for c in plan.cuts], dtype=np.int64)
     eb = np.array([c[1] for c in plan.cuts], dtype=np.int64)
     es = np.array([c[2] for c in plan.cuts], dtype=np.float64)
+    et = np.array(plan.cuts_t, dtype=np.float64)
     new_nodes = state.add_nodes(ea, eb, es) if len(ea) else np.zeros(0, np.int64)
     copy = int(state.add_nodes(np.array([node]))[0])
     assert copy == plan.copy
@@ -447,6 +460,6 @@ def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap
     reason = (f"{n_cut} cut edge{'s' if n_cut != 1 else ''} bisected, node {node} replicated as {copy}, "
               f"{len(plan.moved)} element{'s' if len(plan.moved) != 1 else ''} moved to the copy")
     return Event("split", reason, node, nrm, copy=copy, new_nodes=new_nodes, edge_a=ea, edge_b=eb, edge_s=es,
-                 elements_split=plan.split, elements_created=list(plan.new_ids), elements_moved=plan.moved,
+                 edge_t=et, elements_split=plan.split, elements_created=list(plan.new_ids), elements_moved=plan.moved,
                  snapped=snapped, crack_faces=np.array(plan.crack, dtype=np.int64).reshape(-1, 3),
                  touched_nodes=touched_sorted, fragment_candidates=sorted(cand), kinetic_energy_change=ke_after - ke_before, signs=sign)

@@ -805,9 +805,6 @@ def test_model_step_with_fragment_pass_keeps_every_invariant_and_repeats():
     assert np.array_equal(st.mass, st2.mass)
 
 
-@pytest.mark.xfail(strict=True, reason="FractureModel.crack_faces misses crack faces once a later event "
-                   "bisects the two coincident edges on both sides of an earlier crack: the two edge "
-                   "nodes made there have different origins, so the twins are not recognised")
 def test_crack_faces_are_every_boundary_face_off_the_original_surface():
     m = read_mesh(ROOT / "meshes" / "cube_coarse.msh")      # the unit cube
     st = State(m, MAT.density)
