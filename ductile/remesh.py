@@ -188,13 +188,17 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
     tets_all = state.tets
     star_tets = tets_all[star].tolist()
     others = sorted({v for t in star_tets for v in t} - {node})
-    xw = np.asarray(state.x, dtype=np.float64)
-    p = xw[node]
-    dx = xw[others] - p
+    xs = state.x                          # a view; rows are cast to float64 only where indexed (no O(mesh) copy)
+
+    def xw(idx: Any) -> np.ndarray:
+        return np.asarray(xs[idx], dtype=np.float64)
+
+    p = xw(node)
+    dx = xw(others) - p
     # written out (not a BLAS product, whose summation order may depend on the row): equal positions
     # give bitwise equal distances
     d_arr = dx[:, 0] * nrm[0] + dx[:, 1] * nrm[1] + dx[:, 2] * nrm[2]
-    pts = xw[tets_all[star]].reshape(-1, 3)
+    pts = xw(tets_all[star]).reshape(-1, 3)
     scale = float(np.ptp(pts, axis=0).max())       # no squares: finite for any finite coordinates
     if not (np.isfinite(scale) and np.all(np.isfinite(d_arr))):
         raise ValueError(f"non-finite world positions or distances around node {node} "
@@ -232,7 +236,6 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
         snapped.append(v)
 
     rest = state.rest
-    x = state.x
     n0, m0 = state.n_nodes, state.n_elements
     while True:
         cuts = cuts_now()
@@ -264,7 +267,7 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
         for ci, (a, b, s) in enumerate(cuts):
             q = n0 + ci
             coords_r[q] = (1.0 - s) * rest[a] + s * rest[b]
-            coords_x[q] = (1.0 - s) * xw[a] + s * xw[b]
+            coords_x[q] = (1.0 - s) * xw(a) + s * xw(b)
             around = sorted(get_inc(a) & get_inc(b))
             for e in around:
                 t = get_tet(e)
@@ -287,13 +290,13 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
         bad_cuts: set[int] = set()
         if made:
             def coord(table: np.ndarray, extra: dict[int, np.ndarray], v: int) -> np.ndarray:
-                return extra[v] if v >= n0 else table[v]
+                return extra[v] if v >= n0 else np.asarray(table[v], dtype=np.float64)
             R = np.array([[coord(rest, coords_r, v) for v in tets[e]] for e in made], dtype=np.float64)
-            X = np.array([[coord(xw, coords_x, v) for v in tets[e]] for e in made], dtype=np.float64) / scale
+            X = np.array([[coord(xs, coords_x, v) for v in tets[e]] for e in made], dtype=np.float64) / scale
             qual = el.quality(R)
             vol_w = el.signed_volumes(X)
             par = [parent.get(e, e) for e in made]
-            vol_w_parent = el.signed_volumes(xw[tets_all[par]] / scale)
+            vol_w_parent = el.signed_volumes(xw(tets_all[par]) / scale)
             ok = (qual >= min_quality) & (qual > 0) & (np.sign(vol_w) == np.sign(vol_w_parent)) & (vol_w != 0)
             for e, good in zip(made, ok.tolist()):
                 if not good:

@@ -824,8 +824,6 @@ def test_crack_faces_are_every_boundary_face_off_the_original_surface():
         assert got == expect, f"after event {i}: {len(expect - got)} crack faces missing"
 
 
-@pytest.mark.xfail(strict=True, reason="with a float32 State, split_node copies the whole position array "
-                   "to float64 (np.asarray(state.x, dtype=float64)) on every event: cost O(mesh)")
 def test_event_cost_does_not_grow_with_the_mesh_float32():
     peaks = []
     for N in (6, 16):                                   # 390 and 4960 nodes
