@@ -52,6 +52,7 @@ import numpy as np
 
 from . import element as el
 from .mesh import LOCAL_FACES
+from .physics import NonFiniteError
 from .state import State
 from .topology import Topology, face_key
 
@@ -179,6 +180,20 @@ def _unit(normal: np.ndarray) -> np.ndarray:
     return nrm / np.linalg.norm(nrm)
 
 
+def _check_star_finite(state: State, node: int, nodes: np.ndarray) -> None:
+    """Raise :class:`~ductile.physics.NonFiniteError` naming the first star node with a non-finite value.
+
+    Only the star's rows are read (every cut edge has both ends in the star, so these are all the
+    values an event interpolates): NaN must not turn into a silent ``unchanged`` or travel into
+    new edge nodes (project rule: detect, stop, say where).
+    """
+    for name, table in (("world position", state.x), ("velocity", state.v), ("rest position", state.rest)):
+        bad = ~np.isfinite(table[nodes]).all(axis=1)
+        if bad.any():
+            raise NonFiniteError(f"non-finite {name} at node {int(nodes[bad][0])} in the star of failing "
+                                 f"node {node} ({int(bad.sum())} star nodes affected); no fracture event made")
+
+
 def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
           min_quality: float) -> tuple[_Plan | None, str, list[int], dict[int, int], dict[int, float]]:
     """Plan the event; returns (plan or None, reason, snapped nodes, signs, distances)."""
@@ -187,6 +202,7 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
         return None, f"node {node} belongs to no element", [], {}, {}
     tets_all = state.tets
     star_tets = tets_all[star].tolist()
+    _check_star_finite(state, node, np.unique(tets_all[star]))
     others = sorted({v for t in star_tets for v in t} - {node})
     xs = state.x                          # a view; rows are cast to float64 only where indexed (no O(mesh) copy)
 

@@ -843,10 +843,6 @@ def test_event_cost_does_not_grow_with_the_mesh_float32():
     assert peaks[1] <= peaks[0] + 20_000, peaks
 
 
-@pytest.mark.xfail(strict=True, reason="split_node does not check its inputs: a NaN/inf position in the "
-                   "star gives a silent 'unchanged' with a misleading 'after snapping' reason, a NaN "
-                   "velocity is interpolated into the new edge nodes; the project rule is: detect, stop, "
-                   "say where")
 @pytest.mark.parametrize("field, value", [("x", np.nan), ("x", np.inf), ("v", np.nan)])
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
 def test_non_finite_star_is_an_error_not_a_silent_result(field, value):
