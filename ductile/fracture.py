@@ -37,7 +37,7 @@ from scipy.sparse.csgraph import connected_components
 
 from . import element as el
 from .material import Material
-from .mesh import LOCAL_FACES, face_adjacency
+from .mesh import LOCAL_FACES, boundary_faces, face_adjacency
 from .physics import ElementState
 from .remesh import DEFAULT_MIN_QUALITY, DEFAULT_SNAP, split_node
 from .state import State
@@ -139,7 +139,10 @@ def crack_faces(state: State, origin: np.ndarray) -> np.ndarray:
 
     Copies of a node share its rest position, so the two sides of a crack
     are boundary triangles over the same origin nodes; the original surface
-    has no twins.
+    has no twins. A crack whose two sides are triangulated differently (a
+    later event bisected an edge on one side only, or at different parameters
+    because the crack had opened) has no twins there:
+    :meth:`FractureModel.crack_faces` finds those faces too.
     """
     tets = state.tets
     adj = face_adjacency(tets)
@@ -220,6 +223,12 @@ class FractureModel:
         self.last_normals = np.zeros((state.n_nodes, 3))
         self.origin: list[int] = list(range(state.n_nodes))
         self._edge_origin: dict[tuple[int, int, float], int] = {}
+        # support of an edge-node origin: the initial-mesh nodes spanning the smallest initial simplex
+        # (edge, face or element) it lies in; initial nodes are their own support
+        self._support: dict[int, tuple[int, ...]] = {}
+        self._n_initial = int(state.n_nodes)
+        surf = np.sort(boundary_faces(state.tets), axis=1).astype(np.int64)
+        self._surface_codes = np.unique((surf[:, 0] * self._n_initial + surf[:, 1]) * self._n_initial + surf[:, 2])
         self.kinetic_energy_change = 0.0
         self.last_event = None
         self.fragment_history: list[tuple[float, int]] = []
@@ -267,7 +276,13 @@ class FractureModel:
                                  ev.edge_s.tolist(), ev.edge_t.tolist()):
             oa, ob = o[a], o[b]
             key = (oa, ob, s) if oa < ob else (ob, oa, t)
-            o.append(self._edge_origin.setdefault(key, int(q)))
+            oq = self._edge_origin.setdefault(key, int(q))
+            o.append(oq)
+            if oq == q:
+                self._support[oq] = tuple(sorted(set(self._support_of(oa)) | set(self._support_of(ob))))
+
+    def _support_of(self, o: int) -> tuple[int, ...]:
+        return (o,) if o < self._n_initial else self._support[o]
 
     def step(self, state: State, es: ElementState, step: int, t: float) -> list[dict[str, Any]]:
         """Detect and process the fractures of one step; return the event dicts.
@@ -346,8 +361,32 @@ class FractureModel:
         return fr
 
     def crack_faces(self, state: State) -> np.ndarray:
-        """Triangles of the current crack surface (both sides)."""
-        return crack_faces(state, np.asarray(self.origin))
+        """Triangles of the current crack surface (both sides): every boundary face off the initial surface.
+
+        A boundary triangle lies on the initial surface exactly when the supports of its three nodes
+        (the initial nodes spanning the initial edge, face or element each lies in; copies share
+        their origin's) together are the three nodes of an initial boundary face. Purely
+        combinatorial, so it also finds the crack faces whose twin on the other side is triangulated
+        differently (a later event bisected an edge on one side of an old crack only), which the
+        twin test of :func:`crack_faces` cannot see.
+        """
+        o = np.asarray(self.origin, dtype=np.int64)
+        table = np.full((max(int(o.max()) + 1, self._n_initial), 4), -1, dtype=np.int64)
+        table[:self._n_initial, 0] = np.arange(self._n_initial)
+        for k, sup in self._support.items():
+            table[k, :len(sup)] = sup
+        tri = boundary_faces(state.tets)
+        if len(tri) == 0:
+            return tri
+        u = np.sort(table[o[tri]].reshape(len(tri), 12), axis=1)
+        first = np.concatenate([np.ones((len(u), 1), bool), u[:, 1:] != u[:, :-1]], axis=1) & (u >= 0)
+        three = first.sum(axis=1) == 3
+        on_surface = np.zeros(len(tri), bool)
+        if three.any():
+            v = u[three][first[three]].reshape(-1, 3)
+            n0 = self._n_initial
+            on_surface[three] = np.isin((v[:, 0] * n0 + v[:, 1]) * n0 + v[:, 2], self._surface_codes)
+        return tri[~on_surface]
 
     def write_event_log(self, path: str | os.PathLike) -> Path:
         """Write the event log as JSON lines (one event per line)."""

@@ -824,6 +824,33 @@ def test_crack_faces_are_every_boundary_face_off_the_original_surface():
         assert got == expect, f"after event {i}: {len(expect - got)} crack faces missing"
 
 
+@pytest.mark.parametrize("seed", [1, 2, 5])
+def test_crack_faces_after_the_crack_opens_between_events(seed):
+    # the crack opens between events (positions jittered by 1e-3 of the cube size), so a later event
+    # bisects coincident edges on the two sides at different parameters, or one side only: the two
+    # sides of the crack are then triangulated differently and have no twins. Expectation as above,
+    # geometric and independent: the boundary faces not lying on a face of the unit cube (rest
+    # coordinates exactly 0 or 1; 1e-12 covers interpolation rounding). Measured before the fix:
+    # 6 to 64 of 130..270 crack faces missing after 15 events, for 18 of 20 seeds.
+    st = State(read_mesh(ROOT / "meshes" / "cube_coarse.msh"), MAT.density)
+    model = FractureModel(st, MAT)
+    rng, jit = np.random.default_rng(seed), np.random.default_rng(100 + seed)
+    for i in range(12):
+        d = np.linalg.norm(np.asarray(st.x) - 0.5, axis=1)
+        ev = model.fracture_node(st, int(np.argsort(d)[rng.integers(0, 6)]), rng.normal(size=3))
+        if ev["status"] == "split":
+            separate_fragments(st, model.topology, model.last_event.touched_nodes, model.origin)
+        st.x = np.asarray(st.x) + 1e-3 * jit.normal(size=st.x.shape)
+    R = np.asarray(st.rest)
+    uniq, cnt, first, _, tri, _ = face_table(st.tets)
+    P = R[tri[first[cnt == 1]]]
+    on_cube = ((np.abs(P) < 1e-12).all(1) | (np.abs(P - 1) < 1e-12).all(1)).any(1)
+    expect = {tuple(sorted(t)) for t in tri[first[cnt == 1]][~on_cube].tolist()}
+    got = [tuple(sorted(t)) for t in model.crack_faces(st).tolist()]
+    assert len(expect) > 50                                    # the events did open a crack
+    assert len(got) == len(set(got)) and set(got) == expect
+
+
 def test_event_cost_does_not_grow_with_the_mesh_float32():
     peaks = []
     for N in (6, 16):                                   # 390 and 4960 nodes
