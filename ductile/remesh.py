@@ -10,7 +10,10 @@ normal ``normal`` (spec section 7) uses a single primitive, edge bisection
 2. **Candidate edges** are the edges of star elements that do not touch
    ``n``. An edge is *cut* when its ends have strictly opposite signs; its
    edge parameter is ``s = d_a / (d_a - d_b)`` measured from the lower node
-   id ``a``.
+   id ``a`` (``t = d_b / (d_b - d_a)``, the same cut measured from ``b``, is
+   recorded too). Each ``d_j`` is the same three-term expression for every
+   node, so two nodes at the same world position (the copies on the two
+   sides of a crack) get bitwise equal distances and parameters.
 3. **Snapping** (project rule, thresholds below): an end node whose cut
    point lies within ``snap`` (edge parameter) of it counts as on the plane
    (sign 0) *for all its edges*. All decisions come from the node signs, so
@@ -49,6 +52,7 @@ import numpy as np
 
 from . import element as el
 from .mesh import LOCAL_FACES
+from .physics import NonFiniteError
 from .state import State
 from .topology import Topology, face_key
 
@@ -86,7 +90,10 @@ class Event:
         Index of the replica of ``node`` (``None`` unless split).
     new_nodes : (k,) int array
         Nodes created on cut edges, with ``edge_a``, ``edge_b``, ``edge_s``
-        their edge ends and parameters.
+        their edge ends and parameters (measured from ``edge_a``, the lower
+        id); ``edge_t`` is the same cut measured from ``edge_b``, computed
+        from the distances in the same way (not ``1 - edge_s``, which may
+        differ in the last bit), so callers can key a cut by either end.
     elements_split : list of int
         Existing elements a bisection changed.
     elements_created : list of int
@@ -118,6 +125,7 @@ class Event:
     edge_a: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     edge_b: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     edge_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    edge_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     elements_split: list[int] = field(default_factory=list)
     elements_created: list[int] = field(default_factory=list)
     elements_moved: list[int] = field(default_factory=list)
@@ -150,6 +158,7 @@ class _Plan:
     """A planned event on a local overlay of the mesh (nothing committed)."""
 
     cuts: list[tuple[int, int, float]]
+    cuts_t: list[float]                 # each cut's parameter measured from its upper end b
     tets: dict[int, list[int]]          # final connectivity of changed/new elements
     original: dict[int, list[int]]      # connectivity before the event (existing elements)
     parent: dict[int, int]              # new element -> existing element it inherits from
@@ -171,6 +180,20 @@ def _unit(normal: np.ndarray) -> np.ndarray:
     return nrm / np.linalg.norm(nrm)
 
 
+def _check_star_finite(state: State, node: int, nodes: np.ndarray) -> None:
+    """Raise :class:`~ductile.physics.NonFiniteError` naming the first star node with a non-finite value.
+
+    Only the star's rows are read (every cut edge has both ends in the star, so these are all the
+    values an event interpolates): NaN must not turn into a silent ``unchanged`` or travel into
+    new edge nodes (project rule: detect, stop, say where).
+    """
+    for name, table in (("world position", state.x), ("velocity", state.v), ("rest position", state.rest)):
+        bad = ~np.isfinite(table[nodes]).all(axis=1)
+        if bad.any():
+            raise NonFiniteError(f"non-finite {name} at node {int(nodes[bad][0])} in the star of failing "
+                                 f"node {node} ({int(bad.sum())} star nodes affected); no fracture event made")
+
+
 def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
           min_quality: float) -> tuple[_Plan | None, str, list[int], dict[int, int], dict[int, float]]:
     """Plan the event; returns (plan or None, reason, snapped nodes, signs, distances)."""
@@ -179,11 +202,19 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
         return None, f"node {node} belongs to no element", [], {}, {}
     tets_all = state.tets
     star_tets = tets_all[star].tolist()
+    _check_star_finite(state, node, np.unique(tets_all[star]))
     others = sorted({v for t in star_tets for v in t} - {node})
-    xw = np.asarray(state.x, dtype=np.float64)
-    p = xw[node]
-    d_arr = (xw[others] - p) @ nrm
-    pts = xw[tets_all[star]].reshape(-1, 3)
+    xs = state.x                          # a view; rows are cast to float64 only where indexed (no O(mesh) copy)
+
+    def xw(idx: Any) -> np.ndarray:
+        return np.asarray(xs[idx], dtype=np.float64)
+
+    p = xw(node)
+    dx = xw(others) - p
+    # written out (not a BLAS product, whose summation order may depend on the row): equal positions
+    # give bitwise equal distances
+    d_arr = dx[:, 0] * nrm[0] + dx[:, 1] * nrm[1] + dx[:, 2] * nrm[2]
+    pts = xw(tets_all[star]).reshape(-1, 3)
     scale = float(np.ptp(pts, axis=0).max())       # no squares: finite for any finite coordinates
     if not (np.isfinite(scale) and np.all(np.isfinite(d_arr))):
         raise ValueError(f"non-finite world positions or distances around node {node} "
@@ -221,7 +252,6 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
         snapped.append(v)
 
     rest = state.rest
-    x = state.x
     n0, m0 = state.n_nodes, state.n_elements
     while True:
         cuts = cuts_now()
@@ -253,7 +283,7 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
         for ci, (a, b, s) in enumerate(cuts):
             q = n0 + ci
             coords_r[q] = (1.0 - s) * rest[a] + s * rest[b]
-            coords_x[q] = (1.0 - s) * xw[a] + s * xw[b]
+            coords_x[q] = (1.0 - s) * xw(a) + s * xw(b)
             around = sorted(get_inc(a) & get_inc(b))
             for e in around:
                 t = get_tet(e)
@@ -276,13 +306,13 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
         bad_cuts: set[int] = set()
         if made:
             def coord(table: np.ndarray, extra: dict[int, np.ndarray], v: int) -> np.ndarray:
-                return extra[v] if v >= n0 else table[v]
+                return extra[v] if v >= n0 else np.asarray(table[v], dtype=np.float64)
             R = np.array([[coord(rest, coords_r, v) for v in tets[e]] for e in made], dtype=np.float64)
-            X = np.array([[coord(xw, coords_x, v) for v in tets[e]] for e in made], dtype=np.float64) / scale
+            X = np.array([[coord(xs, coords_x, v) for v in tets[e]] for e in made], dtype=np.float64) / scale
             qual = el.quality(R)
             vol_w = el.signed_volumes(X)
             par = [parent.get(e, e) for e in made]
-            vol_w_parent = el.signed_volumes(xw[tets_all[par]] / scale)
+            vol_w_parent = el.signed_volumes(xw(tets_all[par]) / scale)
             ok = (qual >= min_quality) & (qual > 0) & (np.sign(vol_w) == np.sign(vol_w_parent)) & (vol_w != 0)
             for e, good in zip(made, ok.tolist()):
                 if not good:
@@ -344,7 +374,8 @@ def _plan(state: State, topo: Topology, node: int, nrm: np.ndarray, snap: float,
                     crack.append(pos_faces[key])
                     crack.append(tri)
     split = sorted(e for e in original if e < m0 and e in last_cut)
-    plan = _Plan(cuts=cuts, tets=tets, original=original, parent=parent, new_ids=new_ids, split=split,
+    cuts_t = [d[b] / (d[b] - d[a]) for a, b, _ in cuts]
+    plan = _Plan(cuts=cuts, cuts_t=cuts_t, tets=tets, original=original, parent=parent, new_ids=new_ids, split=split,
                  moved=moved, copy=copy, crack=crack, positive=positive, negative=negative)
     return plan, "", snapped, sign, d
 
@@ -424,6 +455,7 @@ def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap
     ea = np.array([c[0] for c in plan.cuts], dtype=np.int64)
     eb = np.array([c[1] for c in plan.cuts], dtype=np.int64)
     es = np.array([c[2] for c in plan.cuts], dtype=np.float64)
+    et = np.array(plan.cuts_t, dtype=np.float64)
     new_nodes = state.add_nodes(ea, eb, es) if len(ea) else np.zeros(0, np.int64)
     copy = int(state.add_nodes(np.array([node]))[0])
     assert copy == plan.copy
@@ -447,6 +479,6 @@ def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap
     reason = (f"{n_cut} cut edge{'s' if n_cut != 1 else ''} bisected, node {node} replicated as {copy}, "
               f"{len(plan.moved)} element{'s' if len(plan.moved) != 1 else ''} moved to the copy")
     return Event("split", reason, node, nrm, copy=copy, new_nodes=new_nodes, edge_a=ea, edge_b=eb, edge_s=es,
-                 elements_split=plan.split, elements_created=list(plan.new_ids), elements_moved=plan.moved,
+                 edge_t=et, elements_split=plan.split, elements_created=list(plan.new_ids), elements_moved=plan.moved,
                  snapped=snapped, crack_faces=np.array(plan.crack, dtype=np.int64).reshape(-1, 3),
                  touched_nodes=touched_sorted, fragment_candidates=sorted(cand), kinetic_energy_change=ke_after - ke_before, signs=sign)
