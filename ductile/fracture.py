@@ -134,6 +134,21 @@ def fragments(state: State) -> dict[str, np.ndarray]:
             "center_of_mass": com / mass[:, None], "momentum": mom}
 
 
+def _boundary_by_origin(state: State, origin: np.ndarray):
+    """Boundary triangles grouped by their origin-node triples.
+
+    Returns the triangles ``(k, 3)``, their elements ``(k,)``, the group of
+    each triangle ``(k,)`` and the size of each group: a crack side and its
+    twin over the same origin nodes form a group of two.
+    """
+    tets = state.tets
+    e, k = np.nonzero(face_adjacency(tets) < 0)
+    tri = tets[e[:, None], LOCAL_FACES[k]]
+    keys = np.sort(np.asarray(origin)[tri], axis=1)
+    _, inv, cnt = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    return tri, e, inv.ravel(), cnt
+
+
 def crack_faces(state: State, origin: np.ndarray) -> np.ndarray:
     """Current crack surface: boundary triangles whose twin (same origin nodes) is also on the boundary.
 
@@ -144,13 +159,8 @@ def crack_faces(state: State, origin: np.ndarray) -> np.ndarray:
     because the crack had opened) has no twins there:
     :meth:`FractureModel.crack_faces` finds those faces too.
     """
-    tets = state.tets
-    adj = face_adjacency(tets)
-    e, k = np.nonzero(adj < 0)
-    tri = tets[e[:, None], LOCAL_FACES[k]]
-    keys = np.sort(np.asarray(origin)[tri], axis=1)
-    _, inv, cnt = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    return tri[cnt[inv.ravel()] >= 2]
+    tri, _, inv, cnt = _boundary_by_origin(state, origin)
+    return tri[cnt[inv] >= 2]
 
 
 class FractureModel:
@@ -417,13 +427,7 @@ def conserved_quantities(state: State, material: Material) -> dict[str, Any]:
 
 def separating_crack(state: State, origin: np.ndarray, fragment_id: np.ndarray) -> np.ndarray:
     """Crack triangles whose twin belongs to another fragment (the surfaces that separate fragments)."""
-    tets = state.tets
-    adj = face_adjacency(tets)
-    e, k = np.nonzero(adj < 0)
-    tri = tets[e[:, None], LOCAL_FACES[k]]
-    keys = np.sort(np.asarray(origin)[tri], axis=1)
-    _, inv, cnt = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.ravel()
+    tri, e, inv, cnt = _boundary_by_origin(state, origin)
     frag = np.asarray(fragment_id)[e]
     lo = np.full(len(cnt), np.iinfo(np.int64).max)
     hi = np.full(len(cnt), -1)
