@@ -9,3 +9,4 @@ from . import cases_fracture_onset  # noqa: F401
 from . import cases_thesis  # noqa: F401
 from . import cases_collected  # noqa: F401
 from . import cases_pareto  # noqa: F401
+from . import cases_toughness  # noqa: F401
