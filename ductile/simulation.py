@@ -169,6 +169,7 @@ class Simulation:
         self.plasticity = material.plastic if plasticity is None else bool(plasticity)
         self.contact = bool(contact) and len(obstacles) > 0
         self.obstacles = list(obstacles) if self.contact else []
+        # 'enabled' is the switch, not a FractureModel parameter (which refuses unknown keys)
         self.fracture_params = ({k: v for k, v in fracture.items() if k != "enabled"}
                                 if fracture and fracture.get("enabled", True) else None)
         self.state = State(mesh, material.density)
@@ -401,9 +402,13 @@ class Simulation:
         x0, v0 = s.x.copy(), s.v.copy()
         alpha = self.damping
         if self.integrator == "euler":
+            key = self._mesh_key
             f = self._forces(t, fracture=True)
-            if (s.n_nodes, s.n_elements) != self._mesh_key:
-                self._refresh("fracture")
+            if self._mesh_key != key:
+                # the split came before this step's update: take the step with
+                # the new mesh's bound (slivers may have lowered it)
+                dt = min(dt, self.dt)
+                self.h = dt
             x0, v0 = s.x.copy(), s.v.copy()
             if record:
                 self.history.append(self._record(f))
@@ -531,6 +536,9 @@ class Simulation:
                             if self.state.step % 50 == 0:
                                 bar.set_postfix_str(f"t={self.state.t:.4g}s", refresh=False)
                         if self._mesh_key != key:
+                            if bar is not None:  # the step changed: re-estimate the total
+                                left = t_start + duration - self.state.t
+                                bar.total = bar.n + max(0, int(math.ceil(left / self.dt)))
                             break  # mesh changed: dt re-evaluated, re-plan the frame
                     if self._mesh_key == key and abs(self.state.t - t_target) <= 1e-9 * duration:
                         break
