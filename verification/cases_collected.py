@@ -75,3 +75,22 @@ def physics_cost_saving(ctx: Context) -> Outcome:
 
     r = bench(steps=100 if ctx.quick else 200, repeats=3)
     return Outcome({"full_over_elastic": r["ratio"]}, r)
+
+
+@case("plastic_dt_dependence", "ductile bar stretched and released: permanent elongation vs quasi-static "
+      "prediction, and convergence of the final plastic strain in dt",
+      checks=[Check("elongation_rel_err", 0.01, "the pull (T = 0.2 s, zero grip velocity at both ends) is slow "
+                    "against the wave transit (~0.015 s), so inertia changes the elongation by ~(transit/T)^2 "
+                    "~ 0.5%; the closed form is ductile.plasticity.uniaxial_tension (study_plastic_dt.py)"),
+              Check("dt_order", 0.8, "the plastic update is applied once per step and samples a smooth strain "
+                    "path; with the first-order Euler motion the final plastic strain converges at least at "
+                    "order 1 in dt (fitted from successive differences, >= 0.8)", op=">="),
+              Check("levels", 4.0, "at least four step sizes", op=">=")], quick=False)
+def plastic_dt_dependence(ctx: Context) -> Outcome:
+    from .study_plastic_dt import study
+
+    facs = (1.0, 0.5, 0.25, 0.125)
+    res = study(h_values=(0.1,), dt_factors=facs, T_values=(0.2,))
+    rate = next(iter(res["dt_rates"].values()))["a_final_mean"]
+    err = max(abs(r["rel_error"]) for r in res["runs"])
+    return Outcome({"elongation_rel_err": err, "dt_order": rate, "levels": float(len(facs))}, res)
