@@ -9,4 +9,5 @@ from . import cases_fracture_onset  # noqa: F401
 from . import cases_thesis  # noqa: F401
 from . import cases_collected  # noqa: F401
 from . import cases_pareto  # noqa: F401
+from . import cases_toughness  # noqa: F401
 from . import cases_pareto_studies  # noqa: F401
