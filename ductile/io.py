@@ -10,16 +10,17 @@
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from .mesh import MeshError, TetMesh
 
-__all__ = ["read_mesh", "write_mesh", "write_vtu", "write_pvd"]
+__all__ = ["read_mesh", "write_mesh", "write_vtu", "write_pvd", "to_jsonable"]
 
 
 def read_mesh(path: str | os.PathLike) -> TetMesh:
@@ -140,3 +141,29 @@ def write_pvd(path: str | os.PathLike, files: Sequence[str | os.PathLike], times
             '  <Collection>\n' + "\n".join(rows) + "\n  </Collection>\n</VTKFile>\n")
     path.write_text(text)
     return path
+
+
+def to_jsonable(o: Any) -> Any:
+    """Plain-JSON copy of nested dicts, lists, numpy arrays and scalars.
+
+    NaN becomes ``None`` (JSON ``null``), infinities the strings ``"inf"`` /
+    ``"-inf"``; numpy booleans and integers become Python ones; anything else
+    unknown is written as its ``str``. Used for ``summary.json`` and the
+    verification results, so both files read the same way.
+    """
+    if isinstance(o, dict):
+        return {str(k): to_jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [to_jsonable(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return to_jsonable(o.tolist())
+    if isinstance(o, (bool, np.bool_)):
+        return bool(o)
+    if isinstance(o, (np.floating, float)):
+        f = float(o)
+        return f if math.isfinite(f) else (None if math.isnan(f) else ("inf" if f > 0 else "-inf"))
+    if isinstance(o, (int, np.integer)):
+        return int(o)
+    if isinstance(o, str) or o is None:
+        return o
+    return str(o)

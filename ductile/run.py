@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import os
 import shutil
 from pathlib import Path
@@ -40,6 +39,7 @@ import numpy as np
 from . import __version__
 from . import element as el
 from .scene import FIELDS
+from .io import to_jsonable
 
 __all__ = ["RunDirectory", "run_scene", "frame_fields"]
 
@@ -80,21 +80,6 @@ def _von_mises(sig: np.ndarray) -> np.ndarray:
     return np.sqrt(1.5 * np.einsum("eab,eab->e", dev, dev))
 
 
-def _jsonable(o):
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, (np.floating, float)):
-        f = float(o)
-        return f if math.isfinite(f) else (None if math.isnan(f) else ("inf" if f > 0 else "-inf"))
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (str, int, bool)) or o is None:
-        return o
-    return str(o)
 
 
 class RunDirectory:
@@ -240,7 +225,7 @@ class RunDirectory:
             "files": sorted(str(p.relative_to(self.path)) for p in self.path.rglob("*") if p.is_file())
             + ["summary.json"],
         }
-        (self.path / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+        (self.path / "summary.json").write_text(json.dumps(to_jsonable(summary), indent=2) + "\n")
         return summary
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import platform
 import sys
 import tempfile
@@ -16,25 +15,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from .registry import Case, Context, Outcome, select
+from ductile.io import to_jsonable
 
 __all__ = ["run_cases", "main", "add_arguments", "run_from_args"]
 
 
-def _jsonable(o: Any) -> Any:
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, (np.floating, float)):
-        f = float(o)
-        return f if math.isfinite(f) else str(f)
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.bool_,)):
-        return bool(o)
-    return o
 
 
 def _fmt(v: Any) -> str:
@@ -109,7 +94,7 @@ def run_cases(cases: Sequence[Case], quick: bool = False, out_dir: str | Path = 
                 plt.close(fig)
                 r["figure"] = f"figures/{c.name}.png"
             r["machine"] = machine
-            (out_dir / "results" / f"{c.name}.json").write_text(json.dumps(_jsonable(r), indent=2) + "\n")
+            (out_dir / "results" / f"{c.name}.json").write_text(json.dumps(to_jsonable(r), indent=2) + "\n")
             results.append(r)
             if bar is not None:
                 bar.update(1)
