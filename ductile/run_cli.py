@@ -62,8 +62,8 @@ def _run(args: argparse.Namespace) -> int:
               f"{sum(1 for e in summary['events'] if e.get('status') == 'split')} fracture events")
         print(f"energy [J]: kinetic {e1['kinetic']:.4g}, elastic {e1['elastic']:.4g}, "
               f"balance {e1['balance']:.3g} (initial total {e0['kinetic'] + e0['elastic']:.4g})")
-        print(f"wrote {out}/ (run.pvd, {summary['frames']} VTU frames, state.npz, summary.json, energy.png, "
-              f"first_frame.png, last_frame.png)")
+        files = sorted(p.name for p in Path(out).iterdir() if p.is_file())
+        print(f"wrote {out}/ ({summary['frames']} VTU frames under frames/, {', '.join(files)})")
     return 0
 
 
