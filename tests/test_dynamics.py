@@ -16,6 +16,7 @@ from ductile.integrate import stable_time_step
 from ductile.io import read_mesh
 from ductile.loads import Box, Fixed, Group, InitialVelocity
 from ductile.simulation import Simulation, SimulationError, StepTooLargeWarning
+from verification.study_frequency import tip_zero_crossings
 
 MU, RHO, L = 1.0e6, 1000.0, 1.0
 C = math.sqrt(2 * MU / RHO)
@@ -62,15 +63,6 @@ def test_free_vibration_energy_stays_within_the_stated_bound(coarse_bar, integra
     assert dev > 0.05 * bound  # the estimate is the right size, not vacuous
 
 
-def tip_zero_crossings(sim, n):
-    tip = sim.state.mask("xmax")
-    u, t = np.empty(n), np.empty(n)
-    for i in range(n):
-        sim.step()
-        u[i] = (sim.state.x[tip, 0] - sim.state.rest[tip, 0]).mean()
-        t[i] = sim.state.t
-    s = np.flatnonzero(np.sign(u[1:]) != np.sign(u[:-1]))
-    return t[s] - u[s] * (t[s + 1] - t[s]) / (u[s + 1] - u[s])
 
 
 def test_fundamental_frequency_matches_c_over_4L_on_a_coarse_mesh(coarse_bar):

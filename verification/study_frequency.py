@@ -61,6 +61,19 @@ def structured_bar(nx: int, ny: int = 1, nz: int = 1, length: float = L, width: 
     return TetMesh(pts, tets, node_sets=sets)
 
 
+def tip_zero_crossings(sim: Simulation, n: int) -> np.ndarray:
+    """Step ``sim`` ``n`` times; times [s] at which the mean axial displacement
+    of the ``xmax`` nodes changes sign (linear interpolation between steps)."""
+    tip = sim.state.mask("xmax")
+    u, t = np.empty(n), np.empty(n)
+    for i in range(n):
+        sim.step()
+        u[i] = (sim.state.x[tip, 0] - sim.state.rest[tip, 0]).mean()
+        t[i] = sim.state.t
+    s = np.flatnonzero(np.sign(u[1:]) != np.sign(u[:-1]))
+    return t[s] - u[s] * (t[s + 1] - t[s]) / (u[s + 1] - u[s])
+
+
 def measure_frequency(mesh, integrator: str = "verlet", periods: float = 3.0, amplitude: float = 1e-4,
                       safety: float = 0.5) -> tuple[float, Simulation]:
     """Fundamental frequency [Hz] of the roller bar on ``mesh`` (and the simulation)."""
@@ -69,15 +82,7 @@ def measure_frequency(mesh, integrator: str = "verlet", periods: float = 3.0, am
              InitialVelocity(Box((-1, -1, -1), (2, 1, 1)), value=(amplitude, 0, 0),
                              sine={"axis": "x", "wavenumber": math.pi / (2 * L)})]
     sim = Simulation(mesh, mat, conditions=conds, integrator=integrator, viscosity=False, safety=safety)
-    tip = sim.state.mask("xmax")
-    n = int(math.ceil(periods / F0 / sim.dt))
-    u, t = np.empty(n), np.empty(n)
-    for i in range(n):
-        sim.step()
-        u[i] = (sim.state.x[tip, 0] - sim.state.rest[tip, 0]).mean()
-        t[i] = sim.state.t
-    s = np.flatnonzero(np.sign(u[1:]) != np.sign(u[:-1]))
-    tc = t[s] - u[s] * (t[s + 1] - t[s]) / (u[s + 1] - u[s])
+    tc = tip_zero_crossings(sim, int(math.ceil(periods / F0 / sim.dt)))
     return (len(tc) - 1) / (2.0 * (tc[-1] - tc[0])), sim
 
 
