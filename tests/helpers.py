@@ -176,3 +176,16 @@ def schema_errors(instance: Any, schema: dict, where: str = "$") -> list[str]:
             for i, v in enumerate(instance):
                 errs += schema_errors(v, schema["items"], f"{where}[{i}]")
     return errs
+
+
+def fd_gradient(energy, x: np.ndarray, h: float) -> np.ndarray:
+    """Central-difference gradient of ``energy(x)`` with respect to the node
+    positions ``x[0]`` of a one-element batch ``(1, 4, 3)``; truncation O(h^2)."""
+    g = np.zeros((4, 3))
+    for i in range(4):
+        for a in range(3):
+            xp, xm = x.copy(), x.copy()
+            xp[0, i, a] += h
+            xm[0, i, a] -= h
+            g[i, a] = (energy(xp) - energy(xm)) / (2 * h)
+    return g

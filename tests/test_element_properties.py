@@ -24,7 +24,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from helpers import regular_tet, rotation
+from helpers import fd_gradient, regular_tet, rotation
 
 from ductile import element as el
 from ductile.material import Material
@@ -124,13 +124,7 @@ def test_elastic_forces_are_minus_energy_gradient(sample):
     _, _, es = _eval(rest, x, None, mat, viscosity=False)
     L = np.linalg.norm(rest[0, 1] - rest[0, 0])
     h = 1e-5 * L
-    g = np.zeros((4, 3))
-    for i in range(4):
-        for a in range(3):
-            xp, xm = x.copy(), x.copy()
-            xp[0, i, a] += h
-            xm[0, i, a] -= h
-            g[i, a] = (_W(rest, xp, mat) - _W(rest, xm, mat)) / (2 * h)
+    g = fd_gradient(lambda y: _W(rest, y, mat), x, h)
     # relative to |f| plus the force of a unit strain, (lam + 2 mu) vol |B|: the
     # truncation error h^2/6 W''' scales with the latter, so an undeformed element
     # (f = 0 exactly) keeps a meaningful, non-zero tolerance

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import U, committed_mesh, regular_tet, rotation
+from helpers import U, committed_mesh, fd_gradient, regular_tet, rotation
 
 from ductile import element as el
 from ductile.material import Material
@@ -122,13 +122,7 @@ def test_forces_are_minus_energy_gradient_single_element():
     B, vol = el.shape_gradients(rest)
     f = evaluate(B, vol, x, None, MAT, None, viscosity=False, plasticity=False).forces[0]
     h = 1e-5 * L
-    g = np.zeros((4, 3))
-    for i in range(4):
-        for a in range(3):
-            xp, xm = x.copy(), x.copy()
-            xp[0, i, a] += h
-            xm[0, i, a] -= h
-            g[i, a] = (_energy(rest, xp, MAT.lam, MAT.mu) - _energy(rest, xm, MAT.lam, MAT.mu)) / (2 * h)
+    g = fd_gradient(lambda y: _energy(rest, y, MAT.lam, MAT.mu), x, h)
     assert np.abs(f + g).max() <= 1e-8 * np.abs(f).max()
     # and ductile's own energy kernel agrees with the formula written here
     eps = el.strain(el.deformation_gradient(x, B))
