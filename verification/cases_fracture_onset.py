@@ -240,7 +240,7 @@ SHEAR_CUBE = 0.2
               ], quick=True)
 def fracture_onset_shear(ctx: Context) -> Outcome:
     mat = preset("demo_brittle")
-    h = 0.07 if ctx.quick else 0.025  # gmsh gives ~1150 tets for this cube at every h in 0.035..0.07
+    h = 0.07 if ctx.quick else 0.025  # 205 and 2637 tets on the 0.2 m cube
     a = SHEAR_CUBE
     mesh = box_mesh((a, a, a), h, str(ctx.workdir))
     # onset shear traction predicted from the linear estimate at a small load, to size the ramp
