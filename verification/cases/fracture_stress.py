@@ -303,3 +303,52 @@ def fracture_stress_tension(ctx: Context) -> Outcome:
     ax.legend(fontsize=8)
     return Outcome(measured, {"fracture_stress": sf, "toughness": force_mat.toughness, "bar": BAR,
                               "exponent_force": k_force, "exponent_stress": k_stress, "levels": rows}, fig)
+
+
+@case("fracture_stress_notched", "notched bar with the stress criterion on five meshes: first-crack time, crack "
+      "area and fragment count vs element size (measured, not assumed to converge)",
+      checks=[Check("levels", 4, "at least four meshes", op=">="),
+              Check("completed_fraction", 1.0, "every mesh must run the scene to its end", op=">="),
+              Check("mass_rel", 1e-12, "a split re-associates sums of the same linear fields: rounding only, "
+                                       "~1e-16 per element for up to ~1e4 elements"),
+              Check("volume_rel", 1e-12, "as for the mass"),
+              Check("all_volumes_positive", 1.0, "every rest volume stays positive (1 = yes)", op=">=")])
+def fracture_stress_notched(ctx: Context) -> Outcome:
+    """The scene ``notched_bar_fracture`` with ``criterion = "stress"`` (:mod:`..studies.notched_stress`)."""
+    from ductile.scene import load_scene
+
+    from ..studies.notched_stress import H_CALIBRATION, LEVELS, converted_fracture_stress, run_level
+
+    mat = load_scene("notched_bar_fracture").data["material_object"]
+    sf = converted_fracture_stress(mat.toughness, mat)
+    rows = []
+    for h in LEVELS:
+        rows.append(run_level(h, sf))
+        print(f"    h = {h:g}: {rows[-1]}", flush=True)
+    measured = {"levels": len(rows), "completed_fraction": sum(r["completed"] for r in rows) / len(rows),
+                "mass_rel": max(r["mass_rel"] for r in rows), "volume_rel": max(r["volume_rel"] for r in rows),
+                "all_volumes_positive": float(all(r["min_volume"] > 0 for r in rows))}
+    H = np.array([r["h"] for r in rows])
+    details = {"fracture_stress": sf, "toughness": mat.toughness, "h_calibration": H_CALIBRATION, "levels": rows}
+    for key in ("first_crack_time", "crack_area_one_side", "fragments"):
+        y = np.array([r[key] for r in rows], dtype=float)
+        if np.all(y > 0):
+            details[f"exponent_{key}"] = fit_rate(H, y)[0]
+        details[f"spread_{key}"] = float((y.max() - y.min()) / y.mean()) if y.mean() else None
+
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(1, 3, figsize=(11, 3.6))
+    for ax, key, label in zip(axs, ("first_crack_time", "crack_area_one_side", "fragments"),
+                              ("first crack time [s]", "crack area, one side [m^2]", "fragments"), strict=True):
+        ax.plot(H, [r[key] for r in rows], "o-", label="all" if key == "fragments" else None)
+        if key == "fragments":
+            ax.plot(H, [r["fragments_over_1pct"] for r in rows], "s--", label="> 1 % of the volume")
+            ax.legend(fontsize=8)
+        ax.set_xscale("log")
+        ax.set_xlabel("h (gmsh target size) [m]")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    fig.suptitle(f"notched bar, stress criterion sigma_f = {sf:.4g} Pa (converted at h = {H_CALIBRATION:g} m)")
+    fig.tight_layout()
+    return Outcome(measured, details, fig)

@@ -32,7 +32,7 @@ from ductile.scene import build_simulation, load_scene
 from ductile.state import State
 
 H_CALIBRATION = 0.04
-LEVELS = [0.05, 0.04, 0.032, 0.025]
+LEVELS = [0.065, 0.05, 0.04, 0.032, 0.025]
 
 
 def _geo():
@@ -67,17 +67,20 @@ def run_level(h: float, fracture_stress: float) -> dict:
             first.update(t=info["t"], step=info["step"])
 
     sim.hooks.append(hook)
+    m0, v0 = float(sim.state.mass.sum()), float(sim.state.vol.sum())
     sim.run()
     s, m = sim.state, sim.model
     fr = m.fragments(s)
     vol = fr["volume"] / fr["volume"].sum()
     tri = m.crack_faces(s)
-    p = s.rest[tri]
-    area = 0.5 * float(np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum()) / 2
+    area = float(np.linalg.norm(el.triangle_area_vectors(s.rest[tri]), axis=1).sum()) / 2
     ev = [e for e in m.events if e["kind"] == "fracture" and e["status"] == "split"]
     return {"h": h, "n_elements": mesh.n_elements, "first_crack_time": first.get("t"), "events": len(ev),
             "crack_area_one_side": area, "fragments": int(fr["count"]), "fragments_over_1pct": int(np.sum(vol > 0.01)),
-            "steps": int(s.step), "elements_after": int(s.n_elements)}
+            "steps": int(s.step), "elements_after": int(s.n_elements),
+            "completed": bool(s.t >= sim.duration * (1 - 1e-12)),
+            "mass_rel": abs(float(s.mass.sum()) - m0) / m0, "volume_rel": abs(float(s.vol.sum()) - v0) / v0,
+            "min_volume": float(s.vol.min())}
 
 
 def main(argv: list[str] | None = None) -> int:
