@@ -35,7 +35,7 @@ from numba import njit, prange
 from .material import Material
 from .physics import ElementState, work_array
 
-__all__ = ["evaluate_mesh", "NodeGather", "warm_up"]
+__all__ = ["evaluate_mesh", "NodeGather", "elements_healthy", "warm_up"]
 
 # numba's simple "workqueue" threading layer unless the user chose one: on this project's shared
 # 2-core machine the OpenMP layer's spin-waiting made the parallel kernels 3-5x slower than one
@@ -47,14 +47,19 @@ _PAIR_RTOL = 1e-6  # as ductile.element._PAIR_RTOL
 
 
 @njit(cache=True)
-def _jacobi3(a00, a11, a22, a01, a02, a12):
-    """Eigenpairs of a symmetric 3x3 matrix by cyclic Jacobi rotations (the fallback)."""
-    A = np.empty((3, 3))
+def _jacobi3(a00, a11, a22, a01, a02, a12, w, V, A, R):
+    """Eigenpairs of a symmetric 3x3 matrix by cyclic Jacobi rotations (the fallback).
+
+    Ascending eigenvalues into ``w``, eigenvectors (columns) into ``V``; ``A`` and ``R`` are
+    3x3 scratch (no allocation: the fallback runs for every element at rest).
+    """
     A[0, 0], A[1, 1], A[2, 2] = a00, a11, a22
     A[0, 1] = A[1, 0] = a01
     A[0, 2] = A[2, 0] = a02
     A[1, 2] = A[2, 1] = a12
-    V = np.eye(3)
+    for a in range(3):
+        for b in range(3):
+            R[a, b] = 1.0 if a == b else 0.0
     for _ in range(50):
         off = A[0, 1] ** 2 + A[0, 2] ** 2 + A[1, 2] ** 2
         if off <= 1e-36 * (A[0, 0] ** 2 + A[1, 1] ** 2 + A[2, 2] ** 2) or off == 0.0:
@@ -75,20 +80,28 @@ def _jacobi3(a00, a11, a22, a01, a02, a12):
                 A[p, k] = c * apk - s * aqk
                 A[q, k] = s * apk + c * aqk
             for k in range(3):
-                vkp, vkq = V[k, p], V[k, q]
-                V[k, p] = c * vkp - s * vkq
-                V[k, q] = s * vkp + c * vkq
-    w = np.array([A[0, 0], A[1, 1], A[2, 2]])
-    o = np.argsort(w)
-    return w[o], V[:, o]
+                vkp, vkq = R[k, p], R[k, q]
+                R[k, p] = c * vkp - s * vkq
+                R[k, q] = s * vkp + c * vkq
+    # stable ascending order of the diagonal (as numpy's argsort of three values)
+    i0, i1, i2 = 0, 1, 2
+    if A[i1, i1] < A[i0, i0]:
+        i0, i1 = i1, i0
+    if A[i2, i2] < A[i1, i1]:
+        i1, i2 = i2, i1
+        if A[i1, i1] < A[i0, i0]:
+            i0, i1 = i1, i0
+    w[0], w[1], w[2] = A[i0, i0], A[i1, i1], A[i2, i2]
+    for k in range(3):
+        V[k, 0], V[k, 1], V[k, 2] = R[k, i0], R[k, i1], R[k, i2]
 
 
-@njit(cache=True)
-def _eigh3(a00, a11, a22, a01, a02, a12, w, V):
+@njit(cache=True, inline="always")
+def _eigh3(a00, a11, a22, a01, a02, a12, w, V, A, R):
     """Ascending eigenvalues into ``w`` (3,) and eigenvectors (columns) into ``V`` (3, 3).
 
     The closed form of :func:`ductile.element._closed_form_eigh`, written per element;
-    where that one is not trusted, Jacobi rotations.
+    where that one is not trusted, Jacobi rotations (``A``, ``R``: their 3x3 scratch).
     """
     q = (a00 + a11 + a22) / 3.0
     b00, b11, b22 = a00 - q, a11 - q, a22 - q
@@ -147,9 +160,7 @@ def _eigh3(a00, a11, a22, a01, a02, a12, w, V):
             w[:] = np.nan
             V[:, :] = np.nan
             return
-        wj, Vj = _jacobi3(a00, a11, a22, a01, a02, a12)
-        w[:] = wj
-        V[:, :] = Vj
+        _jacobi3(a00, a11, a22, a01, a02, a12, w, V, A, R)
         return
     lam = (nx * (a00 * nx + a01 * ny + a02 * nz) + ny * (a01 * nx + a11 * ny + a12 * nz)
            + nz * (a02 * nx + a12 * ny + a22 * nz))
@@ -162,7 +173,7 @@ def _eigh3(a00, a11, a22, a01, a02, a12, w, V):
     V[0, hi + 1], V[1, hi + 1], V[2, hi + 1] = cs * ux + sn * wx, cs * uy + sn * wy, cs * uz + sn * wz
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _forces_of(F, S, B, e, vol, G, out):
     """``out[e] = -(vol/2) F S B^T`` transposed to (4, 3) (ductile.element.nodal_forces); ``G`` scratch."""
     for a in range(3):
@@ -177,7 +188,7 @@ def _forces_of(F, S, B, e, vol, G, out):
 _BLOCK = 512  # elements per parallel task: scratch arrays are allocated per task, not per element
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gradient(x, tets, B, e, F):
     """``F = P B`` of element ``e`` (ductile.element.deformation_gradient), gathering its nodes."""
     F[:, :] = 0.0
@@ -188,7 +199,7 @@ def _gradient(x, tets, B, e, F):
                 F[a, b] += x[n, a] * B[e, i, b]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _ata(F, G, out):
     """``out = F^T G`` (strain: ``F^T F``, strain rate: ``F^T Fdot``)."""
     for a in range(3):
@@ -196,7 +207,7 @@ def _ata(F, G, out):
             out[a, b] = F[0, a] * G[0, b] + F[1, a] * G[1, b] + F[2, a] * G[2, b]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _plastic_update(eps, ep, g1, g2, dev):
     """ductile.plasticity.plastic_update of one element, ``ep`` updated in place."""
     tr = (eps[0, 0] - ep[0, 0] + eps[1, 1] - ep[1, 1] + eps[2, 2] - ep[2, 2]) / 3.0
@@ -221,11 +232,11 @@ def _plastic_update(eps, ep, g1, g2, dev):
             ep[a, b] *= sc
 
 
-@njit(cache=True)
-def _split(sig, w, V, sp, sm):
+@njit(cache=True, inline="always")
+def _split(sig, w, V, sp, sm, A, R):
     """ductile.element.split_stress of one element."""
     _eigh3(sig[0, 0], sig[1, 1], sig[2, 2], 0.5 * (sig[0, 1] + sig[1, 0]), 0.5 * (sig[0, 2] + sig[2, 0]),
-           0.5 * (sig[1, 2] + sig[2, 1]), w, V)
+           0.5 * (sig[1, 2] + sig[2, 1]), w, V, A, R)
     for a in range(3):
         for b in range(3):
             p_ab = 0.0
@@ -237,62 +248,78 @@ def _split(sig, w, V, sp, sm):
             sm[a, b] = m_ab
 
 
+@njit(cache=True, inline="always")
+def _viscous_stress(v, tets, B, e, F, Fd, nu, phi, psi, sig, nu_out):
+    """Strain rate ``nu = F^T Fdot + Fdot^T F`` of element ``e`` into ``nu_out``; its stress added to ``sig``."""
+    _gradient(v, tets, B, e, Fd)
+    _ata(F, Fd, nu)
+    for a in range(3):
+        for b in range(a, 3):
+            nu[a, b] = nu[b, a] = nu[a, b] + nu[b, a]
+    trn = phi * (nu[0, 0] + nu[1, 1] + nu[2, 2])
+    for a in range(3):
+        for b in range(3):
+            nu_out[e, a, b] = nu[a, b]
+            sig[a, b] += (2.0 * psi) * nu[a, b] + (trn if a == b else 0.0)
+
+
 @njit(cache=True)
-def _element(e, x, v, tets, B, vol, lam, mu, phi, psi, viscous, plastic, update, split, g1, g2, eps_p_in,
-             F, Fd, eps, ep, dev, sig, nu, sp, sm, G, w, V, o3, o4):
-    """Every output of ductile.physics.evaluate for element ``e`` (scratch arrays given)."""
-    F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out = o3
-    f_out, fp_out, fm_out = o4
-    _gradient(x, tets, B, e, F)
-    _ata(F, F, eps)
-    for a in range(3):
-        eps[a, a] -= 1.0
-        for b in range(3):
-            ep[a, b] = eps_p_in[e, a, b] if plastic else 0.0
-    if update:
-        _plastic_update(eps, ep, g1, g2, dev)
-    tr = lam * (eps[0, 0] - ep[0, 0] + eps[1, 1] - ep[1, 1] + eps[2, 2] - ep[2, 2])
-    for a in range(3):
-        for b in range(3):
-            ee = eps[a, b] - ep[a, b]
-            epse_out[e, a, b] = ee
-            sig[a, b] = (2.0 * mu) * ee
-            F_out[e, a, b] = F[a, b]
-            eps_out[e, a, b] = eps[a, b]
-            epsp_out[e, a, b] = ep[a, b]
-        sig[a, a] += tr
-    if viscous:
-        _gradient(v, tets, B, e, Fd)
-        _ata(F, Fd, nu)
+def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in,
+                   F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out):
+    """Every output of ductile.physics.evaluate for the elements ``lo .. hi - 1``.
+
+    One call per block of elements, with the per-element helpers inlined: a call per element would
+    pass (and reference-count) some thirty array arguments, which cost more than its arithmetic.
+    ``par`` holds lambda, mu, phi, psi and the two plastic limits; ``flags`` viscous, plastic (a
+    plastic strain is given), update (plasticity on) and split.
+    """
+    lam, mu, phi, psi, g1, g2 = par[0], par[1], par[2], par[3], par[4], par[5]
+    viscous, plastic, update, split = flags[0], flags[1], flags[2], flags[3]
+    F, Fd, eps, ep, dev = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    sig, nu, sp, sm = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    G, V, w, A, R = np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    for e in range(lo, hi):
+        _gradient(x, tets, B, e, F)
+        _ata(F, F, eps)
         for a in range(3):
-            for b in range(a, 3):
-                nu[a, b] = nu[b, a] = nu[a, b] + nu[b, a]
-        trn = phi * (nu[0, 0] + nu[1, 1] + nu[2, 2])
+            eps[a, a] -= 1.0
+            for b in range(3):
+                ep[a, b] = eps_p_in[e, a, b] if plastic else 0.0
+        if update:
+            _plastic_update(eps, ep, g1, g2, dev)
+        tr = lam * (eps[0, 0] - ep[0, 0] + eps[1, 1] - ep[1, 1] + eps[2, 2] - ep[2, 2])
         for a in range(3):
             for b in range(3):
-                nu_out[e, a, b] = nu[a, b]
-                sig[a, b] += (2.0 * psi) * nu[a, b] + (trn if a == b else 0.0)
-    sig_out[e] = sig
-    _forces_of(F, sig, B, e, vol[e], G, f_out)
-    if split:
-        _split(sig, w, V, sp, sm)
-        sp_out[e] = sp
-        sm_out[e] = sm
-        _forces_of(F, sp, B, e, vol[e], G, fp_out)
-        _forces_of(F, sm, B, e, vol[e], G, fm_out)
+                ee = eps[a, b] - ep[a, b]
+                epse_out[e, a, b] = ee
+                sig[a, b] = (2.0 * mu) * ee
+                F_out[e, a, b] = F[a, b]
+                eps_out[e, a, b] = eps[a, b]
+                epsp_out[e, a, b] = ep[a, b]
+            sig[a, a] += tr
+        if viscous:
+            _viscous_stress(v, tets, B, e, F, Fd, nu, phi, psi, sig, nu_out)
+        for a in range(3):
+            for b in range(3):
+                sig_out[e, a, b] = sig[a, b]
+        _forces_of(F, sig, B, e, vol[e], G, f_out)
+        if split:
+            _split(sig, w, V, sp, sm, A, R)
+            for a in range(3):
+                for b in range(3):
+                    sp_out[e, a, b] = sp[a, b]
+                    sm_out[e, a, b] = sm[a, b]
+            _forces_of(F, sp, B, e, vol[e], G, fp_out)
+            _forces_of(F, sm, B, e, vol[e], G, fm_out)
 
 
 @njit(cache=True, parallel=True)
-def _element_kernel(x, v, tets, B, vol, lam, mu, phi, psi, viscous, plastic, update, split, g1, g2,
-                    eps_p_in, o3, o4):
+def _element_kernel(x, v, tets, B, vol, par, flags, eps_p_in,
+                    F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out):
     m = tets.shape[0]
     for blk in prange((m + _BLOCK - 1) // _BLOCK):
-        s33 = np.empty((11, 3, 3))  # F, Fdot, eps, eps_p, dev, sigma, nu, sigma+, sigma-, G, V
-        w = np.empty(3)
-        for e in range(blk * _BLOCK, min(m, (blk + 1) * _BLOCK)):
-            _element(e, x, v, tets, B, vol, lam, mu, phi, psi, viscous, plastic, update, split, g1, g2, eps_p_in,
-                     s33[0], s33[1], s33[2], s33[3], s33[4], s33[5], s33[6], s33[7], s33[8], s33[9], w, s33[10],
-                     o3, o4)
+        _element_block(blk * _BLOCK, min(m, (blk + 1) * _BLOCK), x, v, tets, B, vol, par, flags, eps_p_in,
+                       F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out)
 
 
 def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None, tets: np.ndarray,
@@ -321,11 +348,12 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
     f, fp, fm = (work_array(work, k, (m, 4, 3)) if k == "forces" or split else np.empty((0, 4, 3))
                  for k in ("forces", "forces_tensile", "forces_compressive"))
     nu = o[2]
+    par = np.array([material.lam, material.mu, material.phi, material.psi, material.elastic_limit,
+                    material.plastic_limit], dtype=float)
+    flags = np.array([viscous, plastic_strain is not None, bool(plasticity), bool(split)])
     _element_kernel(x, v, np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
-                    np.ascontiguousarray(vol, dtype=float), material.lam, material.mu, material.phi, material.psi,
-                    viscous, plastic_strain is not None, bool(plasticity), bool(split),
-                    material.elastic_limit, material.plastic_limit, eps_p_in,
-                    (o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7]), (f, fp, fm))
+                    np.ascontiguousarray(vol, dtype=float), par, flags, eps_p_in,
+                    o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7], f, fp, fm)
     return ElementState(o[0], o[1], nu if viscous else None, o[3] if has_p else None,
                         o[4], o[5], o[6] if split else None, o[7] if split else None,
                         f, fp if split else None, fm if split else None)
@@ -341,7 +369,7 @@ def _gather(indptr, slots, values, out):
             out[n, c] = s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _mm_add(fx, fy, fz, atol, sign, z):
     nrm = math.sqrt(fx * fx + fy * fy + fz * fz)
     if nrm > atol:
@@ -359,13 +387,13 @@ def _separation_kernel(indptr, slots, fp, fm, atol, vals, vecs):
         Fp = np.empty(3)
         Fm = np.empty(3)
         w = np.empty(3)
-        V = np.empty((3, 3))
+        V, A, R = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
         for n in range(blk * _BLOCK, min(nn, (blk + 1) * _BLOCK)):
-            _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, vals, vecs)
+            _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, A, R, vals, vecs)
 
 
-@njit(cache=True)
-def _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, vals, vecs):
+@njit(cache=True, inline="always")
+def _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, A, R, vals, vecs):
     """Separation tensor of node ``n`` (ductile.element.separation_tensors) and its largest eigenpair."""
     z[:, :] = 0.0
     Fp[:] = 0.0
@@ -380,7 +408,7 @@ def _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, vals, vecs
     _mm_add(Fp[0], Fp[1], Fp[2], atol, -1.0, z)
     _mm_add(Fm[0], Fm[1], Fm[2], atol, 1.0, z)
     _eigh3(0.5 * z[0, 0], 0.5 * z[1, 1], 0.5 * z[2, 2], 0.25 * (z[0, 1] + z[1, 0]),
-           0.25 * (z[0, 2] + z[2, 0]), 0.25 * (z[1, 2] + z[2, 1]), w, V)
+           0.25 * (z[0, 2] + z[2, 0]), 0.25 * (z[1, 2] + z[2, 1]), w, V, A, R)
     vals[n] = w[2]
     k = 0  # sign rule of ductile.element.largest_eigenpairs: largest |component| positive
     for a in range(1, 3):
@@ -389,6 +417,35 @@ def _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, vals, vecs
     sg = -1.0 if V[k, 2] < 0 else 1.0
     for a in range(3):
         vecs[n, a] = sg * V[a, 2]
+
+
+@njit(cache=True, parallel=True)
+def _health(F, f):
+    m = F.shape[0]
+    bad = 0
+    for e in prange(m):
+        ok = True
+        for a in range(3):
+            for b in range(3):
+                ok = ok and math.isfinite(F[e, a, b])
+        for i in range(4):
+            for a in range(3):
+                ok = ok and math.isfinite(f[e, i, a])
+        J = (F[e, 0, 0] * (F[e, 1, 1] * F[e, 2, 2] - F[e, 1, 2] * F[e, 2, 1])
+             - F[e, 0, 1] * (F[e, 1, 0] * F[e, 2, 2] - F[e, 1, 2] * F[e, 2, 0])
+             + F[e, 0, 2] * (F[e, 1, 0] * F[e, 2, 1] - F[e, 1, 1] * F[e, 2, 0]))
+        if not ok or not J > 0:
+            bad += 1
+    return bad
+
+
+def elements_healthy(F: np.ndarray, forces: np.ndarray) -> bool:
+    """True when every element has a finite deformation gradient and finite forces and ``det F > 0``.
+
+    One parallel pass (the same cofactor determinant as the simulation's check); the simulation
+    calls its numpy check, which names the element, only when this is False.
+    """
+    return _health(np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(forces, dtype=float)) == 0
 
 
 class NodeGather:

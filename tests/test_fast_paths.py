@@ -252,6 +252,28 @@ def test_numba_elastic_only_and_nonfinite():
     assert not np.isfinite(b.forces[17]).all() and not np.isfinite(b.forces_tensile[17]).all()
 
 
+@pytest.mark.parametrize("fault", ["nan", "inverted"])
+def test_numba_step_check_names_the_element_as_numpy_does(fault):
+    """The compiled health screen only decides whether the numpy check runs: the error, its element
+    and its step must be those of the reference path (expected: identical messages)."""
+    pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    from ductile.scene import build_simulation
+    from ductile.simulation import SimulationError
+
+    msgs = []
+    for backend in ("numpy", "numba"):
+        sim = build_simulation("bar_pull", backend=backend)
+        n = int(sim.state.tets[7, 2])
+        if fault == "nan":
+            sim.state.x[n, 1] = np.nan
+        else:
+            sim.state.x[:, 0] *= -1.0  # a mirror image: every element inverted
+        with pytest.raises(SimulationError) as err:
+            sim.check_state()
+        msgs.append((str(err.value), err.value.element))
+    assert msgs[0] == msgs[1]
+
+
 # two scenes in the default suite (~10 s each on 2 cores), two more among the slow checks
 FRACTURE_SCENES = ["bar_break", "plate_impact_fracture",
                    pytest.param("notched_bar_fracture", marks=pytest.mark.slow),
