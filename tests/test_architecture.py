@@ -12,79 +12,32 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from ductile_verification.studies.import_graph import argparse_outside_cli, cycles, layers, module_graph, modules
+
 ROOT = Path(__file__).resolve().parent.parent
 PKG = ROOT / "ductile"
 
 
-def _module_name(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
-    if parts[-1] == "__init__":
-        parts = parts[:-1]
-    return ".".join(parts)
-
-
 def _modules() -> dict[str, Path]:
-    return {_module_name(p): p for p in PKG.rglob("*.py")}
-
-
-def _imports(path: Path, mods: dict[str, Path]) -> set[str]:
-    """Modules of ``ductile`` that the file at ``path`` imports (resolved to module names)."""
-    name = _module_name(path)
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.Import):
-            out.update(a.name for a in node.names if a.name.split(".")[0] == "ductile")
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[:len(base) - node.level + 1]
-                target = ".".join(base + ([node.module] if node.module else []))
-            else:
-                target = node.module or ""
-            if target.split(".")[0] != "ductile":
-                continue
-            for a in node.names:  # "from pkg import module" imports the module
-                sub = f"{target}.{a.name}"
-                out.add(sub if sub in mods else target)
-    return {m for m in out if m in mods and m != name}
+    return modules(PKG)
 
 
 def test_import_graph_has_no_cycles():
-    mods = _modules()
-    graph = {m: _imports(p, mods) for m, p in mods.items()}
-    # A package's __init__ re-exporting its own submodules is not a cycle of
-    # responsibilities (Python imports the package first by design).
-    for m in graph:
-        graph[m] = {t for t in graph[m] if not m.startswith(t + ".")}
-    state: dict[str, int] = {}
-    cycles: list[list[str]] = []
+    graph = module_graph(PKG)
+    assert len(graph) > 40  # every module of the package was read (52 source files)
+    found = cycles(graph)
+    assert not found, "import cycles: " + "; ".join(" -> ".join(c) for c in found)
 
-    def visit(m: str, stack: list[str]) -> None:
-        state[m] = 1
-        for t in sorted(graph[m]):
-            if state.get(t) == 1:
-                cycles.append(stack[stack.index(t):] + [t] if t in stack else [m, t])
-            elif t not in state:
-                visit(t, stack + [t])
-        state[m] = 2
 
-    for m in sorted(graph):
-        if m not in state:
-            visit(m, [m])
-    assert not cycles, "import cycles: " + "; ".join(" -> ".join(c) for c in cycles)
+def test_cycle_finder_finds_a_cycle():
+    # the finder itself, on graphs whose answer is known: one cycle of three, one self-contained chain
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == [["a", "b", "c", "a"]]
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": set()}) == []
+    assert layers({"a": {"b"}, "b": {"c"}, "c": set()}) == {"a": 2, "b": 1, "c": 0}
 
 
 def test_argparse_only_in_the_command_line_package():
-    offenders = []
-    for name, path in _modules().items():
-        if name.startswith("ductile.cli"):
-            continue
-        tree = ast.parse(path.read_text())
-        for node in ast.walk(tree):
-            if (isinstance(node, ast.Import) and any(a.name == "argparse" for a in node.names)) or (
-                    isinstance(node, ast.ImportFrom) and node.module == "argparse"):
-                offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    offenders = argparse_outside_cli(PKG)
     assert not offenders, offenders
 
 
