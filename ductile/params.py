@@ -309,7 +309,8 @@ class TimeParams(_Params):
     duration: float = param(0.1, "simulated time", unit="s", lo=0.0, lo_open=True)
     dt: float | None = param(None, '`"auto"` = stable bound (re-evaluated at mesh changes and frames), or a '
                              "number (warns when above the bound)", unit="s", lo=0.0, lo_open=True, none="auto")
-    safety: float = param(0.5, "Courant factor C of `dt = C h_min / c` (and of the contact bound)",
+    safety: float = param(0.5, "safety factor C on the element-by-element stable step (docs/method.md §10) "
+                          "and on the contact bound",
                           lo=0.0, hi=1.0, lo_open=True)
     integrator: str = param("euler", '`"euler"` (semi-implicit) or `"verlet"` (velocity Verlet)',
                             kind="choice", choices=INTEGRATORS)

@@ -129,10 +129,10 @@ def frequency_convergence(ctx: Context) -> Outcome:
                    {"rate": k, "exact_frequency": f_ex, "levels": rows}, fig)
 
 
-@case("glass_cfl", "real glass (E = 70 GPa): default step stable, CFL estimate vs the true limit 2/omega_max",
-      checks=[Check("default_over_critical", 1.0, "the default step (C = 0.5 h_min / c) must lie below the true "
+@case("glass_cfl", "real glass (E = 70 GPa): default step stable, and its distance from the true limit 2/omega_max",
+      checks=[Check("default_over_critical", 1.0, "the default step (C = 0.5 times the element-by-element bound, §10) must lie below the true "
                     "limit 2 / omega_max (scikit-fem stiffness, lumped mass, ARPACK)"),
-              Check("default_over_critical_min", 0.1, "and not be needlessly small: the CFL estimate with "
+              Check("default_over_critical_min", 0.1, "and not be needlessly small: the default step with "
                     "C = 0.5 is within a factor 10 of the limit (mesh-dependent constant)", op=">="),
               Check("stable_at_0.95_critical", 1.0, "a run at 0.95 x the true limit stays finite with energy "
                     "within 1% (1 = yes): the eigenvalue bound is sharp for the linearised problem", op=">="),

@@ -38,7 +38,7 @@ def _bar_sim(toughness: float, fracture: bool, speed: float, max_elements: int |
 @case("toughness_limits", "infinite toughness = no fracture bit for bit; zero toughness: nothing at rest, "
       "an avalanche under load that the mesh survives",
       checks=[Check("infinite_vs_off_max_diff", 0.0, "tau = inf: detection must not change the motion at all "
-                    "(positions after 100 steps identical, 0 difference)"),
+                    "(positions after 100 steps, 300 in the full run, identical: 0 difference)"),
               Check("infinite_events", 0.0, "tau = inf: no fracture event"),
               Check("zero_at_rest_eigenvalue", 1e-12, "at rest the largest separation eigenvalue is rounding "
                     "noise: relative to the force scale mu h^2 (h = mean edge) below 1e-12 (float64 sums of "
