@@ -103,6 +103,13 @@ def _eigh3(a00, a11, a22, a01, a02, a12, w, V, A, R):
     The closed form of :func:`ductile.element._closed_form_eigh`, written per element;
     where that one is not trusted, Jacobi rotations (``A``, ``R``: their 3x3 scratch).
     """
+    if a01 == 0.0 and a02 == 0.0 and a12 == 0.0 and a00 == a11 and a11 == a22:
+        # a multiple of I (zero at rest): what the Jacobi fallback below returns for it, without the call
+        w[0] = w[1] = w[2] = a00
+        for a in range(3):
+            for b in range(3):
+                V[a, b] = 1.0 if a == b else 0.0
+        return
     q = (a00 + a11 + a22) / 3.0
     b00, b11, b22 = a00 - q, a11 - q, a22 - q
     p = math.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)

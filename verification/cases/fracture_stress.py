@@ -330,7 +330,7 @@ def fracture_stress_notched(ctx: Context) -> Outcome:
                 "all_volumes_positive": float(all(r["min_volume"] > 0 for r in rows))}
     H = np.array([r["h"] for r in rows])
     details = {"fracture_stress": sf, "toughness": mat.toughness, "h_calibration": H_CALIBRATION, "levels": rows}
-    for key in ("first_crack_time", "crack_area_one_side", "fragments"):
+    for key in ("first_crack_time", "crack_area_one_side", "crack_area_near_notch", "fragments"):
         y = np.array([r[key] for r in rows], dtype=float)
         if np.all(y > 0):
             details[f"exponent_{key}"] = fit_rate(H, y)[0]
@@ -344,6 +344,11 @@ def fracture_stress_notched(ctx: Context) -> Outcome:
         ax.plot(H, [r[key] for r in rows], "o-", label="all" if key == "fragments" else None)
         if key == "fragments":
             ax.plot(H, [r["fragments_over_1pct"] for r in rows], "s--", label="> 1 % of the volume")
+            ax.legend(fontsize=8)
+        if key == "crack_area_one_side":
+            ax.lines[-1].set_label("all")
+            ax.plot(H, [r["crack_area_near_notch"] for r in rows], "s--", label="within 0.1 m of the notch plane")
+            ax.axhline(0.008, color="k", lw=0.8, ls=":", label="ligament cross-section")
             ax.legend(fontsize=8)
         ax.set_xscale("log")
         ax.set_xlabel("h (gmsh target size) [m]")

@@ -33,6 +33,7 @@ from ductile.state import State
 
 H_CALIBRATION = 0.04
 LEVELS = [0.065, 0.05, 0.04, 0.032, 0.025]
+NOTCH_ZONE = 0.1  # m: half width of the band around the notch plane counted as "near the notch"
 
 
 def _geo():
@@ -64,7 +65,8 @@ def run_level(h: float, fracture_stress: float) -> dict:
 
     def hook(s, kind: str, info: dict) -> None:
         if kind == "fracture" and not first:
-            first.update(t=info["t"], step=info["step"])
+            node = int(info["events"][0]["node"])
+            first.update(t=info["t"], step=info["step"], x=[float(c) for c in s.state.rest[node]])
 
     sim.hooks.append(hook)
     m0, v0 = float(sim.state.mass.sum()), float(sim.state.vol.sum())
@@ -73,10 +75,16 @@ def run_level(h: float, fracture_stress: float) -> dict:
     fr = m.fragments(s)
     vol = fr["volume"] / fr["volume"].sum()
     tri = m.crack_faces(s)
-    area = float(np.linalg.norm(el.triangle_area_vectors(s.rest[tri]), axis=1).sum()) / 2
+    a_tri = np.linalg.norm(el.triangle_area_vectors(s.rest[tri]), axis=1)
+    area = float(a_tri.sum()) / 2
+    # where the crack lies: within NOTCH_ZONE of the notch plane x = 0.5 (the ligament's own cross-section
+    # is 0.08 x 0.1 = 0.008 m^2) or elsewhere (grips, chips off the flanks, spalls)
+    near = np.abs(s.rest[tri].mean(axis=1)[:, 0] - 0.5) <= NOTCH_ZONE
+    area_near = float(a_tri[near].sum()) / 2
     ev = [e for e in m.events if e["kind"] == "fracture" and e["status"] == "split"]
-    return {"h": h, "n_elements": mesh.n_elements, "first_crack_time": first.get("t"), "events": len(ev),
-            "crack_area_one_side": area, "fragments": int(fr["count"]), "fragments_over_1pct": int(np.sum(vol > 0.01)),
+    return {"h": h, "n_elements": mesh.n_elements, "first_crack_time": first.get("t"),
+            "first_crack_rest_position": first.get("x"), "events": len(ev),
+            "crack_area_one_side": area, "crack_area_near_notch": area_near, "fragments": int(fr["count"]), "fragments_over_1pct": int(np.sum(vol > 0.01)),
             "steps": int(s.step), "elements_after": int(s.n_elements),
             "completed": bool(s.t >= sim.duration * (1 - 1e-12)),
             "mass_rel": abs(float(s.mass.sum()) - m0) / m0, "volume_rel": abs(float(s.vol.sum()) - v0) / v0,
