@@ -1,0 +1,52 @@
+"""Energy balance of ``ductile_tear`` (toughness halved, as in the violent set) against the time step.
+
+Runs the first ``--duration`` seconds at the default safety factor and at
+half of it, and once with fracture off, and prints the ledger: the balance
+halving with the step shows a first-order quadrature (plastic dissipation,
+constraint work), and the grips' work gives the scale the balance should be
+read against (docs/method.md §12 Energies and the energy ledger).
+
+Run: ``python -m ductile_verification.studies.ductile_tear_balance [--duration 0.3]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import warnings
+
+from ductile.scene import build_simulation, load_scene
+
+
+def run(duration: float, safety_scale: float = 1.0, fracture: bool = True) -> dict:
+    """One run of the scene; the final energy ledger with the step and the step count."""
+    sc = load_scene("ductile_tear")
+    m = sc.data["material_object"]
+    sc.data["material_object"] = dataclasses.replace(m, toughness=m.toughness / 2 if fracture else math.inf)
+    with warnings.catch_warnings():  # infinite toughness with the fracture switch on is the point here
+        warnings.simplefilter("ignore", UserWarning)
+        sim = build_simulation(sc)
+    sim.duration = duration
+    if safety_scale != 1.0:
+        sim.safety *= safety_scale
+        sim.update_dt("safety")
+    sim.run()
+    e = {k: v for k, v in sim.energy().items() if isinstance(v, float)}
+    return {"safety": sim.safety, "fracture": fracture, "dt": sim.dt, "steps": int(sim.state.step),
+            "balance_over_constraint_work": e["balance"] / e["constraint_work"], **e}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=0.3, help="simulated time [s] (default 0.3)")
+    args = ap.parse_args(argv)
+    for scale, frac in ((1.0, True), (0.5, True), (1.0, False)):
+        print(json.dumps(run(args.duration, scale, frac)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
