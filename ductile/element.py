@@ -19,10 +19,13 @@ Python.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.sparse import csr_matrix
 
 __all__ = [
+    "max_abs",
     "edge_matrix",
     "signed_volumes",
     "shape_gradients",
@@ -464,6 +467,20 @@ def scatter(values: np.ndarray, tets: np.ndarray, n_nodes: int) -> np.ndarray:
     return out.reshape((n_nodes,) + tail)
 
 
+def max_abs(*arrays: np.ndarray) -> float:
+    """Largest absolute entry over the arrays (0 when all are empty), without an ``abs`` temporary.
+
+    The same value as ``max(np.abs(a).max() for a in arrays)``; NaN when an array holds one.
+    """
+    out = 0.0
+    for a in arrays:
+        hi, lo = float(np.max(a, initial=0.0)), float(np.min(a, initial=0.0))
+        if math.isnan(hi) or math.isnan(lo):
+            return math.nan
+        out = max(out, hi, -lo)
+    return out
+
+
 def separation_tensors(
     f_plus: np.ndarray,
     f_minus: np.ndarray,
@@ -493,7 +510,7 @@ def separation_tensors(
     -------
     (n_nodes, 3, 3) array
     """
-    scale = max(np.abs(f_plus).max(initial=0.0), np.abs(f_minus).max(initial=0.0))
+    scale = max_abs(f_plus, f_minus)
     atol = rtol * scale
     op = NodeScatter(tets, n_nodes) if scatter_op is None else scatter_op
     Fp = op(f_plus)

@@ -32,6 +32,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from . import element as el
 from .material import Material
 from .physics import ElementState, work_array
 
@@ -488,7 +489,7 @@ class NodeGather:
         :func:`ductile.element.largest_eigenpairs`, fused)."""
         fp = np.ascontiguousarray(f_plus, dtype=float).reshape(-1, 3)
         fm = np.ascontiguousarray(f_minus, dtype=float).reshape(-1, 3)
-        scale = max(np.abs(fp).max(initial=0.0), np.abs(fm).max(initial=0.0))
+        scale = el.max_abs(fp, fm)
         vals = np.empty(self.n_nodes)
         vecs = np.empty((self.n_nodes, 3))
         _separation_kernel(self.indptr, self.slots, fp, fm, rtol * scale, vals, vecs)

@@ -376,3 +376,13 @@ def test_run_with_numba_backend_matches_numpy(tmp_path):
     import json
 
     assert json.loads((tmp_path / "r" / "summary.json").read_text())["parameters"]["backend"] == "numba"
+
+
+def test_max_abs_is_the_largest_absolute_entry():
+    # exact: max and min pick entries, negation is exact, so the value must equal numpy's abs-max bit for bit
+    rng = np.random.default_rng(3)
+    a, b = rng.standard_normal((50, 4, 3)) * 1e3, -rng.random((7, 4, 3)) * 1e5
+    assert el.max_abs(a, b) == max(np.abs(a).max(), np.abs(b).max())
+    assert el.max_abs(np.empty((0, 4, 3))) == 0.0
+    a[3, 1, 2] = np.nan
+    assert math.isnan(el.max_abs(b, a))
