@@ -488,6 +488,7 @@ def separation_tensors(
     n_nodes: int,
     rtol: float = 1e-14,
     scatter_op: NodeScatter | None = None,
+    scale: float | None = None,
 ) -> np.ndarray:
     """Per-node separation tensor zeta (docs/method.md §5.4).
 
@@ -505,12 +506,14 @@ def separation_tensors(
         the largest element force in the batch.
     scatter_op : NodeScatter, optional
         The mesh's scatter operator (built here if not given).
+    scale : float, optional
+        ``max_abs(f_plus, f_minus)`` when the caller has it already.
 
     Returns
     -------
     (n_nodes, 3, 3) array
     """
-    scale = max_abs(f_plus, f_minus)
+    scale = max_abs(f_plus, f_minus) if scale is None else scale
     atol = rtol * scale
     op = NodeScatter(tets, n_nodes) if scatter_op is None else scatter_op
     Fp = op(f_plus)

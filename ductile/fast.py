@@ -11,7 +11,8 @@ compare both paths whenever numba is installed.
 
 * :func:`evaluate_mesh`: one pass over the elements, parallel (``prange``):
   deformation gradient, strain, strain rate, plastic update, stress,
-  tensile/compressive split and the three force sets.
+  tensile/compressive split and the three force sets, and the count of
+  elements the step check would refuse (``ElementState.unhealthy``).
 * :class:`NodeGather`: the element-to-node sum as a per-node gather over the
   node-to-element incidence (CSR), parallel over nodes and free of races;
   ``separation_eigenpairs`` fuses the separation tensor of every node with its
@@ -36,7 +37,7 @@ from . import element as el
 from .material import Material
 from .physics import ElementState, work_array
 
-__all__ = ["evaluate_mesh", "NodeGather", "elements_healthy", "warm_up"]
+__all__ = ["evaluate_mesh", "NodeGather", "warm_up"]
 
 # numba's simple "workqueue" threading layer unless the user chose one: on this project's shared
 # 2-core machine the OpenMP layer's spin-waiting made the parallel kernels 3-5x slower than one
@@ -271,6 +272,20 @@ def _viscous_stress(v, tets, B, e, F, Fd, nu, phi, psi, sig, nu_out):
             sig[a, b] += (2.0 * psi) * nu[a, b] + (trn if a == b else 0.0)
 
 
+@njit(cache=True, inline="always")
+def _healthy(F, f, e):
+    """Finite ``F`` and forces of element ``e`` and ``det F > 0`` (the simulation's step check)."""
+    ok = True
+    for a in range(3):
+        for b in range(3):
+            ok = ok and math.isfinite(F[a, b])
+        for i in range(4):
+            ok = ok and math.isfinite(f[e, i, a])
+    J = (F[0, 0] * (F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1]) - F[0, 1] * (F[1, 0] * F[2, 2] - F[1, 2] * F[2, 0])
+         + F[0, 2] * (F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0]))
+    return ok and J > 0
+
+
 @njit(cache=True)
 def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in,
                    F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out):
@@ -286,6 +301,7 @@ def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in,
     F, Fd, eps, ep, dev = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     sig, nu, sp, sm = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     G, V, w, A, R = np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    bad = 0
     for e in range(lo, hi):
         _gradient(x, tets, B, e, F)
         _ata(F, F, eps)
@@ -319,15 +335,20 @@ def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in,
                     sm_out[e, a, b] = sm[a, b]
             _forces_of(F, sp, B, e, vol[e], G, fp_out)
             _forces_of(F, sm, B, e, vol[e], G, fm_out)
+        if not _healthy(F, f_out, e):
+            bad += 1
+    return bad
 
 
 @njit(cache=True, parallel=True)
 def _element_kernel(x, v, tets, B, vol, par, flags, eps_p_in,
                     F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out):
     m = tets.shape[0]
+    bad = 0
     for blk in prange((m + _BLOCK - 1) // _BLOCK):
-        _element_block(blk * _BLOCK, min(m, (blk + 1) * _BLOCK), x, v, tets, B, vol, par, flags, eps_p_in,
+        bad += _element_block(blk * _BLOCK, min(m, (blk + 1) * _BLOCK), x, v, tets, B, vol, par, flags, eps_p_in,
                        F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out)
+    return bad
 
 
 def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None, tets: np.ndarray,
@@ -359,12 +380,12 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
     par = np.array([material.lam, material.mu, material.phi, material.psi, material.elastic_limit,
                     material.plastic_limit], dtype=float)
     flags = np.array([viscous, plastic_strain is not None, bool(plasticity), bool(split)])
-    _element_kernel(x, v, np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
+    bad = _element_kernel(x, v, np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
                     np.ascontiguousarray(vol, dtype=float), par, flags, eps_p_in,
                     o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7], f, fp, fm)
     return ElementState(o[0], o[1], nu if viscous else None, o[3] if has_p else None,
                         o[4], o[5], o[6] if split else None, o[7] if split else None,
-                        f, fp if split else None, fm if split else None)
+                        f, fp if split else None, fm if split else None, unhealthy=int(bad))
 
 
 @njit(cache=True, parallel=True)
@@ -427,35 +448,6 @@ def _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, A, R, vals
         vecs[n, a] = sg * V[a, 2]
 
 
-@njit(cache=True, parallel=True)
-def _health(F, f):
-    m = F.shape[0]
-    bad = 0
-    for e in prange(m):
-        ok = True
-        for a in range(3):
-            for b in range(3):
-                ok = ok and math.isfinite(F[e, a, b])
-        for i in range(4):
-            for a in range(3):
-                ok = ok and math.isfinite(f[e, i, a])
-        J = (F[e, 0, 0] * (F[e, 1, 1] * F[e, 2, 2] - F[e, 1, 2] * F[e, 2, 1])
-             - F[e, 0, 1] * (F[e, 1, 0] * F[e, 2, 2] - F[e, 1, 2] * F[e, 2, 0])
-             + F[e, 0, 2] * (F[e, 1, 0] * F[e, 2, 1] - F[e, 1, 1] * F[e, 2, 0]))
-        if not ok or not J > 0:
-            bad += 1
-    return bad
-
-
-def elements_healthy(F: np.ndarray, forces: np.ndarray) -> bool:
-    """True when every element has a finite deformation gradient and finite forces and ``det F > 0``.
-
-    One parallel pass (the same cofactor determinant as the simulation's check); the simulation
-    calls its numpy check, which names the element, only when this is False.
-    """
-    return _health(np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(forces, dtype=float)) == 0
-
-
 class NodeGather:
     """Element-to-node sums by a race-free parallel gather (the numba twin of
     :class:`ductile.element.NodeScatter`).
@@ -482,14 +474,14 @@ class NodeGather:
         _gather(self.indptr, self.slots, flat, out)
         return out.reshape((self.n_nodes,) + tail)
 
-    def separation_eigenpairs(self, f_plus: np.ndarray, f_minus: np.ndarray,
-                              rtol: float = 1e-14) -> tuple[np.ndarray, np.ndarray]:
+    def separation_eigenpairs(self, f_plus: np.ndarray, f_minus: np.ndarray, rtol: float = 1e-14,
+                              scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Largest eigenpair of every node's separation tensor
         (:func:`ductile.element.separation_tensors` then
-        :func:`ductile.element.largest_eigenpairs`, fused)."""
+        :func:`ductile.element.largest_eigenpairs`, fused; ``scale`` as there)."""
         fp = np.ascontiguousarray(f_plus, dtype=float).reshape(-1, 3)
         fm = np.ascontiguousarray(f_minus, dtype=float).reshape(-1, 3)
-        scale = el.max_abs(fp, fm)
+        scale = el.max_abs(fp, fm) if scale is None else scale
         vals = np.empty(self.n_nodes)
         vecs = np.empty((self.n_nodes, 3))
         _separation_kernel(self.indptr, self.slots, fp, fm, rtol * scale, vals, vecs)

@@ -50,6 +50,10 @@ class ElementState:
     stress_tensile, stress_compressive : (m, 3, 3) or None without split.
     forces : (m, 4, 3) forces the element exerts on its nodes.
     forces_tensile, forces_compressive : (m, 4, 3) or None without split.
+    unhealthy : int or None
+        Elements with a non-finite deformation gradient or force, or ``det F <= 0``,
+        when the evaluation counted them (the compiled path does, in the same pass);
+        None when it did not.
     """
 
     F: np.ndarray
@@ -63,6 +67,7 @@ class ElementState:
     forces: np.ndarray
     forces_tensile: np.ndarray | None
     forces_compressive: np.ndarray | None
+    unhealthy: int | None = None
 
 
 def evaluate(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None,

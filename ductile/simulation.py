@@ -284,11 +284,8 @@ class Simulation:
 
     def _check(self, es: ElementState, t: float) -> None:
         s = self.state
-        if self.backend == "numba":
-            from .fast import elements_healthy
-
-            if elements_healthy(es.F, es.forces):  # one compiled pass; the numpy check below names the element
-                return
+        if es.unhealthy == 0:  # counted in the compiled evaluation's own pass; else the check below names the element
+            return
         for name, a in (("deformation gradient", es.F), ("element forces", es.forces)):
             bad = ~np.isfinite(a.reshape(len(a), -1)).all(axis=1)
             if bad.any():

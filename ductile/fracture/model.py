@@ -195,10 +195,11 @@ class FractureModel:
         k = 0 if not (0.0 < big < math.inf) or 1e-140 < big < 1e140 else -math.frexp(big)[1]
         if k:
             fp, fm = np.ldexp(fp, k), np.ldexp(fm, k)
+        scale = math.ldexp(big, k)  # the scaled forces' largest entry (exact: a power of two)
         if hasattr(scatter_op, "separation_eigenpairs"):
-            vals, vecs = scatter_op.separation_eigenpairs(fp, fm)
+            vals, vecs = scatter_op.separation_eigenpairs(fp, fm, scale=scale)
         else:
-            zeta = el.separation_tensors(fp, fm, state.tets, state.n_nodes, scatter_op=scatter_op)
+            zeta = el.separation_tensors(fp, fm, state.tets, state.n_nodes, scatter_op=scatter_op, scale=scale)
             vals, vecs = el.largest_eigenpairs(zeta)
         if k:
             vals = np.ldexp(vals, -k)
