@@ -231,7 +231,7 @@ def elastic_energy(eps: np.ndarray, vol: np.ndarray, lam: float, mu: float) -> n
 
 
 def outer_over_norm(a: np.ndarray, atol: float | np.ndarray = 0.0) -> np.ndarray:
-    """``m(a) = a a^T / |a|``, and 0 where ``|a| <= atol``.
+    """``m(a) = a a^T / |a|``, and 0 where ``|a| <= atol`` (a non-finite ``a`` gives non-finite ``m``).
 
     Parameters
     ----------
@@ -246,7 +246,7 @@ def outer_over_norm(a: np.ndarray, atol: float | np.ndarray = 0.0) -> np.ndarray
     """
     a = np.asarray(a)
     n = np.linalg.norm(a, axis=-1)
-    keep = n > atol
+    keep = ~(n <= atol)  # a NaN norm is kept: the NaN must reach the eigenvalue check
     safe = np.where(keep, n, 1.0)
     out = a[..., :, None] * a[..., None, :] / safe[..., None, None]
     return np.where(keep[..., None, None], out, 0.0)
@@ -514,7 +514,9 @@ def separation_tensors(
     (n_nodes, 3, 3) array
     """
     scale = max_abs(f_plus, f_minus) if scale is None else scale
-    atol = rtol * scale
+    # a non-finite force makes the scale non-finite: then no force counts as zero by size, so the
+    # non-finite one reaches its node's eigenvalue and the check there names the node
+    atol = rtol * scale if math.isfinite(scale) else 0.0
     op = NodeScatter(tets, n_nodes) if scatter_op is None else scatter_op
     Fp = op(f_plus)
     Fm = op(f_minus)
@@ -530,7 +532,7 @@ def _scattered_outer_over_norm(f: np.ndarray, atol: float, op: NodeScatter) -> n
     """``sum_e m(f_e)`` per node, component by component (:func:`outer_over_norm` of each
     element force, without the ``(m, 4, 3, 3)`` temporary)."""
     n = np.sqrt(np.einsum("eia,eia->ei", f, f))
-    keep = n > atol
+    keep = ~(n <= atol)  # as outer_over_norm: NaN forces stay NaN
     safe = np.where(keep, n, 1.0)
     out = np.empty((op.n_nodes, 3, 3))
     for a in range(3):  # 6 components of a symmetric tensor, not a loop over elements

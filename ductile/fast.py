@@ -105,9 +105,10 @@ def _eigh3(a00, a11, a22, a01, a02, a12, w, V, A, R):
     The closed form of :func:`ductile.element._closed_form_eigh`, written per element;
     where that one is not trusted, Jacobi rotations (``A``, ``R``: their 3x3 scratch).
     """
-    if a01 == 0.0 and a02 == 0.0 and a12 == 0.0 and a00 == a11 and a11 == a22:
-        # a multiple of I (zero at rest): what the Jacobi fallback below returns for it, without the call
-        w[0] = w[1] = w[2] = a00
+    if a01 == 0.0 and a02 == 0.0 and a12 == 0.0 and a00 == a11 and a11 == a22 and math.isfinite(a00):
+        # a finite multiple of I (zero at rest): what the Jacobi fallback below returns for it (its
+        # diagonal as given, signed zeros included), without the call
+        w[0], w[1], w[2] = a00, a11, a22
         for a in range(3):
             for b in range(3):
                 V[a, b] = 1.0 if a == b else 0.0
@@ -401,7 +402,7 @@ def _gather(indptr, slots, values, out):
 @njit(cache=True, inline="always")
 def _mm_add(fx, fy, fz, atol, sign, z):
     nrm = math.sqrt(fx * fx + fy * fy + fz * fz)
-    if nrm > atol:
+    if not nrm <= atol:  # a NaN force is kept (as ductile.element.outer_over_norm)
         f = (fx, fy, fz)
         for a in range(3):
             for b in range(3):
@@ -484,7 +485,8 @@ class NodeGather:
         scale = el.max_abs(fp, fm) if scale is None else scale
         vals = np.empty(self.n_nodes)
         vecs = np.empty((self.n_nodes, 3))
-        _separation_kernel(self.indptr, self.slots, fp, fm, rtol * scale, vals, vecs)
+        atol = rtol * scale if math.isfinite(scale) else 0.0  # as ductile.element.separation_tensors
+        _separation_kernel(self.indptr, self.slots, fp, fm, atol, vals, vecs)
         return vals, vecs
 
 

@@ -386,3 +386,22 @@ def test_max_abs_is_the_largest_absolute_entry():
     assert el.max_abs(np.empty((0, 4, 3))) == 0.0
     a[3, 1, 2] = np.nan
     assert math.isnan(el.max_abs(b, a))
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("which", ["plus", "minus"])
+def test_a_nan_element_force_reaches_exactly_its_node(backend, which):
+    """A NaN in one element force must come out as a NaN separation eigenvalue at that force's node
+    (so the detection's finiteness check names it) and leave every other node finite: expected
+    exactly one non-finite node, the one the force acts on."""
+    m, x, v, _ = _deformed("bar.msh", 4)
+    B, vol = el.shape_gradients(m.points[m.tets])
+    es = evaluate(B, vol, x[m.tets], None, MAT, None, viscosity=False, plasticity=False, split=True)
+    fp, fm = es.forces_tensile.copy(), es.forces_compressive.copy()
+    (fp if which == "plus" else fm)[17, 2, 1] = np.nan
+    if backend == "numpy":
+        vals, _ = el.largest_eigenpairs(el.separation_tensors(fp, fm, m.tets, m.n_nodes))
+    else:
+        fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+        vals, _ = fast.NodeGather(m.tets, m.n_nodes).separation_eigenpairs(fp, fm)
+    assert np.flatnonzero(~np.isfinite(vals)).tolist() == [int(m.tets[17, 2])]

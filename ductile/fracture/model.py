@@ -195,7 +195,7 @@ class FractureModel:
         k = 0 if not (0.0 < big < math.inf) or 1e-140 < big < 1e140 else -math.frexp(big)[1]
         if k:
             fp, fm = np.ldexp(fp, k), np.ldexp(fm, k)
-        scale = math.ldexp(big, k)  # the scaled forces' largest entry (exact: a power of two)
+        scale = math.ldexp(big, k)  # the scaled forces' largest entry (exact: the factor 2**k is a power of two)
         if hasattr(scatter_op, "separation_eigenpairs"):
             vals, vecs = scatter_op.separation_eigenpairs(fp, fm, scale=scale)
         else:
