@@ -29,6 +29,14 @@ def test_import_graph_has_no_cycles():
     assert not found, "import cycles: " + "; ".join(" -> ".join(c) for c in found)
 
 
+def test_imports_by_name_are_edges():
+    # the command line imports its command modules by name (importlib): expected edges cli -> cli.run
+    # and cli.oracle -> the oracle modules its table names
+    graph = module_graph(PKG)
+    assert {"ductile.cli.run", "ductile.cli.verify", "ductile.cli.bench"} <= graph["ductile.cli"]
+    assert "ductile.oracle.separation" in graph["ductile.cli.oracle"]
+
+
 def test_cycle_finder_finds_a_cycle():
     # the finder itself, on graphs whose answer is known: one cycle of three, one self-contained chain
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == [["a", "b", "c", "a"]]

@@ -8,7 +8,7 @@ from ..studies.import_graph import argparse_outside_cli, cycles, draw, layers, m
 
 @case("import_graph", "the package's import graph, read from its source: no cycles, argparse only in ductile/cli",
       checks=[Check("cycles", 0, "a cycle means two modules share a responsibility and cannot be read, tested "
-                                 "or replaced one at a time; every import counts, lazy ones included"),
+                                 "or replaced one at a time; every import counts, lazy ones and imports by name included"),
               Check("argparse_outside_cli", 0, "the command line is an edge of the package: library modules "
                                                "take arguments, never parse them")],
       quick=True)

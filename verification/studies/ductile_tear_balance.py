@@ -33,9 +33,11 @@ def run(duration: float, safety_scale: float = 1.0, fracture: bool = True) -> di
     if safety_scale != 1.0:
         sim.safety *= safety_scale
         sim.update_dt("safety")
+    dt0 = sim.dt
     sim.run()
     e = {k: v for k, v in sim.energy().items() if isinstance(v, float)}
-    return {"safety": sim.safety, "fracture": fracture, "dt": sim.dt, "steps": int(sim.state.step),
+    return {"safety": sim.safety, "toughness": "halved" if fracture else "infinite (detection on, nothing breaks)",
+            "dt_initial": dt0, "dt_final": sim.dt, "steps": int(sim.state.step),
             "balance_over_constraint_work": e["balance"] / e["constraint_work"], **e}
 
 

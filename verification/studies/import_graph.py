@@ -1,9 +1,10 @@
 """The import graph of the ``ductile`` package, read from its source: edges, cycles and a drawing.
 
 Every ``import`` counts, including the lazy ones inside functions, so a cycle
-hidden behind a function-level import is found too. A package's
-``__init__`` importing its own submodules is not counted as a dependency of
-those submodules on it (Python imports the package first by design).
+hidden behind a function-level import is found too; so do the imports by
+name (``importlib.import_module``): in a file that calls it, every string
+constant naming a module of the package is an edge (the command and oracle
+tables hold their modules' names so).
 
 Run: ``python -m ductile_verification.studies.import_graph [-o FIGURE.png]``
 (prints the modules layer by layer and any cycle).
@@ -44,8 +45,13 @@ def imports(path: Path, mods: dict[str, Path], root: Path) -> set[str]:
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     top = name.split(".")[0]
     out: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
-        if isinstance(node, ast.Import):
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    by_name = any(isinstance(n, ast.Attribute | ast.Name) and getattr(n, "attr", getattr(n, "id", None))
+                  == "import_module" for n in ast.walk(tree))
+    for node in ast.walk(tree):
+        if by_name and isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in mods:
+            out.add(node.value)
+        elif isinstance(node, ast.Import):
             out.update(a.name for a in node.names if a.name.split(".")[0] == top)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
@@ -63,11 +69,10 @@ def imports(path: Path, mods: dict[str, Path], root: Path) -> set[str]:
 
 
 def module_graph(pkg: Path | None = None) -> dict[str, set[str]]:
-    """Module -> the package's modules it imports, without a package's imports of its own submodules."""
+    """Module -> the package's modules it imports."""
     pkg = pkg or package_dir()
     mods = modules(pkg)
-    graph = {m: imports(p, mods, pkg.parent) for m, p in mods.items()}
-    return {m: {t for t in deps if not m.startswith(t + ".")} for m, deps in graph.items()}
+    return {m: imports(p, mods, pkg.parent) for m, p in mods.items()}
 
 
 def argparse_outside_cli(pkg: Path | None = None) -> list[str]:
@@ -75,7 +80,7 @@ def argparse_outside_cli(pkg: Path | None = None) -> list[str]:
     pkg = pkg or package_dir()
     out = []
     for name, path in modules(pkg).items():
-        if name.startswith("ductile.cli"):
+        if name == "ductile.cli" or name.startswith("ductile.cli."):
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if (isinstance(node, ast.Import) and any(a.name == "argparse" for a in node.names)) or (

@@ -64,13 +64,18 @@ def run_level(h: float, fracture_stress: float) -> dict:
     first: dict = {}
 
     def hook(s, kind: str, info: dict) -> None:
-        if kind == "fracture" and not first:
-            node = int(info["events"][0]["node"])
+        split = [e for e in info.get("events", []) if e.get("status") == "split"] if kind == "fracture" else []
+        if split and not first:  # the first node that really split (a step's first event may be refused)
+            node = int(split[0]["node"])
             first.update(t=info["t"], step=info["step"], x=[float(c) for c in s.state.rest[node]])
 
     sim.hooks.append(hook)
     m0, v0 = float(sim.state.mass.sum()), float(sim.state.vol.sum())
-    sim.run()
+    error = ""
+    try:
+        sim.run()
+    except Exception as e:  # reported: the case fails on "completed", with the message in its details
+        error = f"{type(e).__name__}: {e}"
     s, m = sim.state, sim.model
     fr = m.fragments(s)
     vol = fr["volume"] / fr["volume"].sum()
@@ -86,7 +91,7 @@ def run_level(h: float, fracture_stress: float) -> dict:
             "first_crack_rest_position": first.get("x"), "events": len(ev),
             "crack_area_one_side": area, "crack_area_near_notch": area_near, "fragments": int(fr["count"]), "fragments_over_1pct": int(np.sum(vol > 0.01)),
             "steps": int(s.step), "elements_after": int(s.n_elements),
-            "completed": bool(s.t >= sim.duration * (1 - 1e-12)),
+            "completed": not error and bool(s.t >= sim.duration * (1 - 1e-12)), "error": error,
             "mass_rel": abs(float(s.mass.sum()) - m0) / m0, "volume_rel": abs(float(s.vol.sum()) - v0) / v0,
             "min_volume": float(s.vol.min())}
 
