@@ -183,6 +183,22 @@ def matrix(v: Any, rows: int, cols: int, where: str) -> np.ndarray:
     return out
 
 
+def point_rows(data: Mapping[str, Any], key: str, n: int | None = None) -> np.ndarray:
+    """``data[key]`` as an ``n x 3`` table of finite numbers (``n`` = its length when not given, >= 1).
+
+    Raises
+    ------
+    OracleInputError
+        ``key: expected n x 3 numbers (n >= 1), got ...`` or as :func:`matrix`.
+    """
+    v = data[key]
+    if n is None:
+        if not (isinstance(v, list) and v and all(isinstance(r, list) and len(r) == 3 for r in v)):
+            raise OracleInputError(f"{key}: expected n x 3 numbers (n >= 1), got {_shape_of(v)}")
+        n = len(v)
+    return matrix(v, n, 3, key)
+
+
 def index_matrix(v: Any, cols: int, n: int, where: str) -> np.ndarray:
     """Validate an ``m x cols`` nested list of node indices in ``[0, n)``; return an int64 array.
 

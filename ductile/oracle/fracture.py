@@ -11,20 +11,10 @@ from ..mesh import MeshError, TetMesh
 from ..fracture.remesh import DEFAULT_SNAP, split_node
 from ..state import State
 from ..fracture.topology import Topology
-from ._json import _shape_of, check_keys, index_matrix, matrix, number, require, type_name
+from ._json import _shape_of, check_keys, index_matrix, number, point_rows, require, type_name
 from ._schema import load_schema, validate
 
 __all__ = ["fracture_oracle", "OracleInputError"]
-
-
-def _rows(data: Mapping[str, Any], key: str, n: int | None = None) -> np.ndarray:
-    """An ``n x 3`` table of finite numbers (``n`` = len of the list if not given)."""
-    v = data[key]
-    if n is None:
-        if not (isinstance(v, list) and v and all(isinstance(r, list) and len(r) == 3 for r in v)):
-            raise OracleInputError(f"{key}: expected n x 3 numbers (n >= 1), got {_shape_of(v)}")
-        n = len(v)
-    return matrix(v, n, 3, key)
 
 
 def _index(v: Any, n: int, key: str) -> int:
@@ -46,10 +36,10 @@ def _parse(data: Any) -> dict[str, Any]:
     check_keys(data, load_schema("fracture_oracle_input")["properties"], "input")
     for key in ("points", "tets", "node", "normal"):
         require(data, key, "input")
-    pts = _rows(data, "points")
+    pts = point_rows(data, "points")
     n = len(pts)
-    x = _rows(data, "positions", n) if "positions" in data else pts.copy()
-    v = _rows(data, "velocities", n) if "velocities" in data else np.zeros_like(pts)
+    x = point_rows(data, "positions", n) if "positions" in data else pts.copy()
+    v = point_rows(data, "velocities", n) if "velocities" in data else np.zeros_like(pts)
     tets = index_matrix(data["tets"], 4, n, "tets")
     node = _index(data["node"], n, "node")
     nrm = data["normal"]

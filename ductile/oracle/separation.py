@@ -23,7 +23,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import OracleInputError
-from ._json import _shape_of, check_keys, index_matrix, matrix, require, type_name
+from ._json import _shape_of, check_keys, index_matrix, matrix, point_rows, require, type_name
 from ._schema import load_schema, validate
 
 __all__ = ["separation_oracle", "ZERO_FORCE_RTOL", "GAP_RTOL", "GAP_FLOOR_RTOL"]
@@ -56,15 +56,6 @@ class _Mesh:
     tets: np.ndarray | None = None
 
 
-def _table(data: Mapping[str, Any], key: str, n: int | None) -> np.ndarray:
-    v = data[key]
-    if n is None:
-        if not (isinstance(v, list) and v and all(isinstance(r, list) and len(r) == 3 for r in v)):
-            raise OracleInputError(f"{key}: expected n x 3 numbers (n >= 1), got {_shape_of(v)}")
-        n = len(v)
-    return matrix(v, n, 3, key)
-
-
 def _plastic(data: Mapping[str, Any], m: int) -> np.ndarray | None:
     p = data.get("plastic_strain")
     if "plastic_strain" not in data:
@@ -91,10 +82,10 @@ def _parse(data: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, np.ndarr
     check_keys(data, schema["properties"], "input")
     for key in schema["required"]:
         require(data, key, "input")
-    pts = _table(data, "points", None)
+    pts = point_rows(data, "points")
     n = len(pts)
-    x = _table(data, "positions", n) if "positions" in data else pts.copy()
-    v = _table(data, "velocities", n) if "velocities" in data else np.zeros_like(pts)
+    x = point_rows(data, "positions", n) if "positions" in data else pts.copy()
+    v = point_rows(data, "velocities", n) if "velocities" in data else np.zeros_like(pts)
     tets = index_matrix(data["tets"], 4, n, "tets")
     try:
         material = Material.from_json(data["material"])
