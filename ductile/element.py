@@ -26,6 +26,7 @@ from scipy.sparse import csr_matrix
 
 __all__ = [
     "max_abs",
+    "zero_force_tolerance",
     "edge_matrix",
     "signed_volumes",
     "shape_gradients",
@@ -481,6 +482,19 @@ def max_abs(*arrays: np.ndarray) -> float:
     return out
 
 
+def zero_force_tolerance(f_plus: np.ndarray, f_minus: np.ndarray, rtol: float = 1e-14,
+                         scale: float | None = None) -> float:
+    """Length below which a force counts as zero in ``m(.)`` of the separation tensor.
+
+    ``rtol`` times the largest force entry (``scale`` when the caller has it, else
+    :func:`max_abs` of both force sets). A non-finite force makes that scale
+    non-finite; then the tolerance is 0, so no force counts as zero by size and
+    the non-finite one reaches its node's eigenvalue, where the check names the node.
+    """
+    scale = max_abs(f_plus, f_minus) if scale is None else scale
+    return rtol * scale if math.isfinite(scale) else 0.0
+
+
 def separation_tensors(
     f_plus: np.ndarray,
     f_minus: np.ndarray,
@@ -513,10 +527,7 @@ def separation_tensors(
     -------
     (n_nodes, 3, 3) array
     """
-    scale = max_abs(f_plus, f_minus) if scale is None else scale
-    # a non-finite force makes the scale non-finite: then no force counts as zero by size, so the
-    # non-finite one reaches its node's eigenvalue and the check there names the node
-    atol = rtol * scale if math.isfinite(scale) else 0.0
+    atol = zero_force_tolerance(f_plus, f_minus, rtol, scale)
     op = NodeScatter(tets, n_nodes) if scatter_op is None else scatter_op
     Fp = op(f_plus)
     Fm = op(f_minus)

@@ -482,11 +482,9 @@ class NodeGather:
         :func:`ductile.element.largest_eigenpairs`, fused; ``scale`` as there)."""
         fp = np.ascontiguousarray(f_plus, dtype=float).reshape(-1, 3)
         fm = np.ascontiguousarray(f_minus, dtype=float).reshape(-1, 3)
-        scale = el.max_abs(fp, fm) if scale is None else scale
         vals = np.empty(self.n_nodes)
         vecs = np.empty((self.n_nodes, 3))
-        atol = rtol * scale if math.isfinite(scale) else 0.0  # as ductile.element.separation_tensors
-        _separation_kernel(self.indptr, self.slots, fp, fm, atol, vals, vecs)
+        _separation_kernel(self.indptr, self.slots, fp, fm, el.zero_force_tolerance(fp, fm, rtol, scale), vals, vecs)
         return vals, vecs
 
 
