@@ -12,24 +12,16 @@ Run: ``python -m ductile_verification.studies.ductile_tear_balance [--duration 0
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
-import warnings
 
-from ductile.scene import build_simulation, load_scene
+from .violent import _scene
 
 
 def run(duration: float, safety_scale: float = 1.0, fracture: bool = True) -> dict:
     """One run of the scene; the final energy ledger with the step and the step count."""
-    sc = load_scene("ductile_tear")
-    m = sc.data["material_object"]
-    sc.data["material_object"] = dataclasses.replace(m, toughness=m.toughness / 2 if fracture else math.inf)
-    with warnings.catch_warnings():  # infinite toughness with the fracture switch on is the point here
-        warnings.simplefilter("ignore", UserWarning)
-        sim = build_simulation(sc)
-    sim.duration = duration
+    sim = _scene("ductile_tear", duration, 0.5 if fracture else math.inf)  # as the violent set builds it
     if safety_scale != 1.0:
         sim.safety *= safety_scale
         sim.update_dt("safety")

@@ -19,7 +19,9 @@ scenes with their toughness halved.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
+import warnings
 from typing import Any, Callable
 
 import numpy as np
@@ -65,12 +67,16 @@ def _thesis(duration: float) -> Simulation:
     return sim
 
 
-def _scene(name: str, duration: float | None) -> Simulation:
+def _scene(name: str, duration: float | None, toughness_factor: float = 0.5) -> Simulation:
+    """The built-in scene with its toughness times ``toughness_factor`` (``inf``: nothing breaks)."""
     from ductile.scene import build_simulation, load_scene
     sc = load_scene(name)
     m = sc.data["material_object"]
-    sc.data["material_object"] = dataclasses.replace(m, toughness=m.toughness / 2)
-    sim = build_simulation(sc)
+    sc.data["material_object"] = dataclasses.replace(m, toughness=m.toughness * toughness_factor)
+    with warnings.catch_warnings():
+        if math.isinf(toughness_factor):  # the fracture switch with nothing to break is asked for
+            warnings.simplefilter("ignore", UserWarning)
+        sim = build_simulation(sc)
     if duration is not None:
         sim.duration = duration
     return sim
