@@ -253,6 +253,19 @@ def outer_over_norm(a: np.ndarray, atol: float | np.ndarray = 0.0) -> np.ndarray
     return np.where(keep[..., None, None], out, 0.0)
 
 
+def _half_angle(half: np.ndarray, c01: np.ndarray, rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``cos t, sin t`` of the rotation ``t = atan2(c01, half) / 2`` of a 2x2 symmetric block, without trigonometry.
+
+    With ``rad = hypot(half, c01)``: the larger of the two is ``sqrt((rad + |half|) / (2 rad))``
+    (no cancellation), the smaller ``c01 / (2 rad big)``; ``cos t >= 0`` as for the angle in
+    ``(-pi/2, pi/2]``. Rows with ``rad = 0`` give NaN (their pair is repeated: the caller's fallback).
+    """
+    big = np.sqrt((rad + np.abs(half)) / (2.0 * rad))
+    small = c01 / (2.0 * rad * big)
+    pos = half >= 0
+    return np.where(pos, big, np.abs(small)), np.where(pos, small, np.copysign(big, c01))
+
+
 def _closed_form_eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Closed-form eigenpairs of symmetric ``(m, 3, 3)`` blocks (see :func:`symmetric_eigh`).
 
@@ -306,8 +319,7 @@ def _closed_form_eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     c01 = ux * Awx + uy * Awy + uz * Awz
     half, mean = 0.5 * (c00 - c11), 0.5 * (c00 + c11)
     rad = np.hypot(half, c01)
-    theta = 0.5 * np.arctan2(c01, half)
-    cs, sn = np.cos(theta), np.sin(theta)
+    cs, sn = _half_angle(half, c01, rad)
     # a nearly repeated pair: its eigenvectors are not determined by the data and another
     # implementation's choice is as good; take numpy's (the reference path's choice before)
     bad |= ~(2.0 * rad > _PAIR_RTOL * (np.abs(mean) + rad + np.abs(iso)))
@@ -338,7 +350,7 @@ def symmetric_eigh(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     solution of the characteristic cubic, its eigenvector as the longest
     cross product of two rows of ``A - lambda I``, its value again as the
     Rayleigh quotient, and the remaining pair from the 2x2 block of ``A`` on
-    the orthogonal complement (``hypot`` and ``arctan2``: stable however
+    the orthogonal complement (``hypot`` and half-angle square roots: stable however
     close the pair is). Rows where this is not trusted (a repeated eigenvalue
     makes the deflated direction undetermined, a nearly isotropic block,
     non-finite input) are recomputed with :func:`numpy.linalg.eigh`.

@@ -99,32 +99,67 @@ def _jacobi3(a00, a11, a22, a01, a02, a12, w, V, A, R):
 
 
 @njit(cache=True, inline="always")
-def _eigh3(a00, a11, a22, a01, a02, a12, w, V, A, R):
-    """Ascending eigenvalues into ``w`` (3,) and eigenvectors (columns) into ``V`` (3, 3).
-
-    The closed form of :func:`ductile.element._closed_form_eigh`, written per element;
-    where that one is not trusted, Jacobi rotations (``A``, ``R``: their 3x3 scratch).
-    """
+def _eigh_fallback(a00, a11, a22, a01, a02, a12, w, V, A, R):
+    """Where the closed form is not trusted: a finite multiple of I (zero at rest) as given (its
+    diagonal, signed zeros included), NaN for non-finite input, else Jacobi rotations."""
     if a01 == 0.0 and a02 == 0.0 and a12 == 0.0 and a00 == a11 and a11 == a22 and math.isfinite(a00):
-        # a finite multiple of I (zero at rest): what the Jacobi fallback below returns for it (its
-        # diagonal as given, signed zeros included), without the call
         w[0], w[1], w[2] = a00, a11, a22
         for a in range(3):
             for b in range(3):
                 V[a, b] = 1.0 if a == b else 0.0
-        return
-    q = (a00 + a11 + a22) / 3.0
-    b00, b11, b22 = a00 - q, a11 - q, a22 - q
-    p = math.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)
-    det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02)
-    ok = p > 1e-10 * abs(q)
-    if ok:
-        r = min(1.0, max(-1.0, det / (2.0 * p ** 3)))
+    elif not (math.isfinite(a00) and math.isfinite(a11) and math.isfinite(a22) and math.isfinite(a01)
+              and math.isfinite(a02) and math.isfinite(a12)):
+        w[:] = np.nan
+        V[:, :] = np.nan
     else:
-        r = 0.0
-    phi = math.acos(r) / 3.0
-    top = r >= 0
-    iso = q + 2.0 * p * math.cos(phi if top else phi + 2.0 * math.pi / 3.0)
+        _jacobi3(a00, a11, a22, a01, a02, a12, w, V, A, R)
+
+
+_EIG_ROWS = 26  # rows of the closed form's per-block scratch (one per intermediate)
+
+
+@njit(cache=True, error_model="numpy")
+def _eigh_block(a, nb, w, V, T, A, R):
+    """Ascending eigenvalues ``w[j]`` and eigenvectors (columns) ``V[j]`` of the symmetric 3x3
+    blocks ``a[j] = (a00, a11, a22, a01, a02, a12)``, ``j < nb``.
+
+    The closed form of :func:`ductile.element._closed_form_eigh`, the same operations in the same
+    order, written as one loop per stage over the block (``T``: ``(_EIG_ROWS, nb)`` scratch) so
+    that the stages run at the processors' throughput instead of one element's chain of
+    dependent square roots, divisions and trigonometric calls at a time (1.7x measured); where
+    the closed form is not trusted, :func:`_eigh_fallback` (``A``, ``R``: its 3x3 scratch).
+    IEEE arithmetic (``error_model="numpy"``): the untrusted rows divide by zero harmlessly.
+    """
+    for j in range(nb):
+        a00, a11, a22, a01, a02, a12 = a[j, 0], a[j, 1], a[j, 2], a[j, 3], a[j, 4], a[j, 5]
+        q = (a00 + a11 + a22) / 3.0
+        b00, b11, b22 = a00 - q, a11 - q, a22 - q
+        p = math.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)
+        det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02)
+        r = min(1.0, max(-1.0, det / (2.0 * p ** 3)))
+        T[0, j], T[1, j], T[2, j] = q, p, (r if p > 0 else 0.0)
+    for j in range(nb):
+        T[3, j] = math.acos(T[2, j]) / 3.0
+    for j in range(nb):
+        phi = T[3, j]
+        T[4, j] = T[0, j] + 2.0 * T[1, j] * math.cos(phi if T[2, j] >= 0 else phi + 2.0 * math.pi / 3.0)
+    for j in range(nb):
+        _closed_form_vectors(a, j, T)
+    for j in range(nb):
+        T[25, j] = math.hypot(T[21, j], T[22, j])
+    for j in range(nb):
+        _closed_form_store(j, T, w, V)
+    for j in range(nb):
+        if T[5, j] != 0.0:
+            _eigh_fallback(a[j, 0], a[j, 1], a[j, 2], a[j, 3], a[j, 4], a[j, 5], w[j], V[j], A, R)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _closed_form_vectors(a, j, T):
+    """Stage of :func:`_eigh_block`: the isolated eigenvector ``n``, the complement ``(u, w)``,
+    the 2x2 block on it and the Rayleigh quotient (rows 6-24 of ``T``; row 5 the untrusted flag)."""
+    a00, a11, a22, a01, a02, a12 = a[j, 0], a[j, 1], a[j, 2], a[j, 3], a[j, 4], a[j, 5]
+    q, p, iso = T[0, j], T[1, j], T[4, j]
     m00, m11, m22 = a00 - iso, a11 - iso, a22 - iso
     c0x, c0y, c0z = a01 * a12 - a02 * m11, a02 * a01 - m00 * a12, m00 * m11 - a01 * a01
     c1x, c1y, c1z = a01 * m22 - a02 * a12, a02 * a02 - m00 * m22, m00 * a12 - a01 * a02
@@ -132,55 +167,61 @@ def _eigh3(a00, a11, a22, a01, a02, a12, w, V, A, R):
     n0 = c0x * c0x + c0y * c0y + c0z * c0z
     n1 = c1x * c1x + c1y * c1y + c1z * c1z
     n2 = c2x * c2x + c2y * c2y + c2z * c2z
-    if n0 >= n1 and n0 >= n2:
-        best, nx, ny, nz = n0, c0x, c0y, c0z
-    elif n1 >= n2:
-        best, nx, ny, nz = n1, c1x, c1y, c1z
-    else:
-        best, nx, ny, nz = n2, c2x, c2y, c2z
+    k0 = n0 >= n1 and n0 >= n2
+    k1 = (not k0) and n1 >= n2
+    best = n0 if k0 else (n1 if k1 else n2)
     mn2 = m00 * m00 + m11 * m11 + m22 * m22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)
-    ok = ok and best > (1e-6 * mn2) ** 2 and math.isfinite(best)
-    if ok:
-        inv = 1.0 / math.sqrt(best)
-        nx, ny, nz = nx * inv, ny * inv, nz * inv
-        ax, ay, az = abs(nx), abs(ny), abs(nz)
-        if ax <= ay and ax <= az:
-            nj, ex, ey, ez = nx, 1.0, 0.0, 0.0
-        elif ay <= az:
-            nj, ex, ey, ez = ny, 0.0, 1.0, 0.0
-        else:
-            nj, ex, ey, ez = nz, 0.0, 0.0, 1.0
-        ux, uy, uz = ex - nj * nx, ey - nj * ny, ez - nj * nz
-        un = 1.0 / math.sqrt(ux * ux + uy * uy + uz * uz)
-        ux, uy, uz = ux * un, uy * un, uz * un
-        wx, wy, wz = ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux
-        Aux, Auy, Auz = a00 * ux + a01 * uy + a02 * uz, a01 * ux + a11 * uy + a12 * uz, a02 * ux + a12 * uy + a22 * uz
-        Awx, Awy, Awz = a00 * wx + a01 * wy + a02 * wz, a01 * wx + a11 * wy + a12 * wz, a02 * wx + a12 * wy + a22 * wz
-        c00 = ux * Aux + uy * Auy + uz * Auz
-        c11 = wx * Awx + wy * Awy + wz * Awz
-        c01 = ux * Awx + uy * Awy + uz * Awz
-        half, mean = 0.5 * (c00 - c11), 0.5 * (c00 + c11)
-        rad = math.hypot(half, c01)
-        theta = 0.5 * math.atan2(c01, half)
-        cs, sn = math.cos(theta), math.sin(theta)
-        ok = 2.0 * rad > _PAIR_RTOL * (abs(mean) + rad + abs(iso))
-    if not ok:
-        if not (math.isfinite(a00) and math.isfinite(a11) and math.isfinite(a22) and math.isfinite(a01)
-                and math.isfinite(a02) and math.isfinite(a12)):
-            w[:] = np.nan
-            V[:, :] = np.nan
-            return
-        _jacobi3(a00, a11, a22, a01, a02, a12, w, V, A, R)
-        return
-    lam = (nx * (a00 * nx + a01 * ny + a02 * nz) + ny * (a01 * nx + a11 * ny + a12 * nz)
-           + nz * (a02 * nx + a12 * ny + a22 * nz))
-    lo, hi = (2, 0) if top else (0, 1)
-    w[lo] = lam
-    w[hi] = mean - rad
-    w[hi + 1] = mean + rad
-    V[0, lo], V[1, lo], V[2, lo] = nx, ny, nz
-    V[0, hi], V[1, hi], V[2, hi] = cs * wx - sn * ux, cs * wy - sn * uy, cs * wz - sn * uz
-    V[0, hi + 1], V[1, hi + 1], V[2, hi + 1] = cs * ux + sn * wx, cs * uy + sn * wy, cs * uz + sn * wz
+    ok = best > (1e-6 * mn2) ** 2 and p > 1e-10 * abs(q) and math.isfinite(best)
+    inv = 1.0 / math.sqrt(best if ok else 1.0)
+    nx = (c0x if k0 else (c1x if k1 else c2x)) * inv
+    ny = (c0y if k0 else (c1y if k1 else c2y)) * inv
+    nz = (c0z if k0 else (c1z if k1 else c2z)) * inv
+    ax, ay, az = abs(nx), abs(ny), abs(nz)
+    j0 = ax <= ay and ax <= az
+    j1 = (not j0) and ay <= az
+    nj = nx if j0 else (ny if j1 else nz)
+    ux, uy, uz = (1.0 if j0 else 0.0) - nj * nx, (1.0 if j1 else 0.0) - nj * ny, (0.0 if j0 or j1 else 1.0) - nj * nz
+    un = 1.0 / math.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux * un, uy * un, uz * un
+    wx, wy, wz = ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux
+    Aux, Auy, Auz = a00 * ux + a01 * uy + a02 * uz, a01 * ux + a11 * uy + a12 * uz, a02 * ux + a12 * uy + a22 * uz
+    Awx, Awy, Awz = a00 * wx + a01 * wy + a02 * wz, a01 * wx + a11 * wy + a12 * wz, a02 * wx + a12 * wy + a22 * wz
+    c00 = ux * Aux + uy * Auy + uz * Auz
+    c11 = wx * Awx + wy * Awy + wz * Awz
+    T[5, j] = 0.0 if ok else 1.0
+    T[6, j], T[7, j], T[8, j] = nx, ny, nz
+    T[9, j], T[10, j], T[11, j] = ux, uy, uz
+    T[12, j], T[13, j], T[14, j] = wx, wy, wz
+    T[20, j] = 0.5 * (c00 + c11)
+    T[21, j] = 0.5 * (c00 - c11)
+    T[22, j] = ux * Awx + uy * Awy + uz * Awz
+    T[23, j] = (nx * (a00 * nx + a01 * ny + a02 * nz) + ny * (a01 * nx + a11 * ny + a12 * nz)
+                + nz * (a02 * nx + a12 * ny + a22 * nz))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _closed_form_store(j, T, w, V):
+    """Last stage of :func:`_eigh_block`: the pair's rotation (ductile.element._half_angle), the
+    pair test, and the ascending order (pair low, pair high, n) or (n, pair low, pair high)."""
+    mean, half, c01, rad, iso = T[20, j], T[21, j], T[22, j], T[25, j], T[4, j]
+    big = math.sqrt((rad + abs(half)) / (2.0 * rad))
+    small = c01 / (2.0 * rad * big)
+    pos = half >= 0
+    cs = big if pos else abs(small)
+    sn = small if pos else math.copysign(big, c01)
+    if not (2.0 * rad > _PAIR_RTOL * (abs(mean) + rad + abs(iso))):
+        T[5, j] = 1.0
+    nx, ny, nz, ux, uy, uz = T[6, j], T[7, j], T[8, j], T[9, j], T[10, j], T[11, j]
+    wx, wy, wz = T[12, j], T[13, j], T[14, j]
+    top = T[2, j] >= 0
+    lo = 2 if top else 0
+    hi = 0 if top else 1
+    w[j, lo] = T[23, j]
+    w[j, hi] = mean - rad
+    w[j, hi + 1] = mean + rad
+    V[j, 0, lo], V[j, 1, lo], V[j, 2, lo] = nx, ny, nz
+    V[j, 0, hi], V[j, 1, hi], V[j, 2, hi] = cs * wx - sn * ux, cs * wy - sn * uy, cs * wz - sn * uz
+    V[j, 0, hi + 1], V[j, 1, hi + 1], V[j, 2, hi + 1] = cs * ux + sn * wx, cs * uy + sn * wy, cs * uz + sn * wz
 
 
 @njit(cache=True, inline="always")
@@ -243,10 +284,8 @@ def _plastic_update(eps, ep, g1, g2, dev):
 
 
 @njit(cache=True, inline="always")
-def _split(sig, w, V, sp, sm, A, R):
-    """ductile.element.split_stress of one element."""
-    _eigh3(sig[0, 0], sig[1, 1], sig[2, 2], 0.5 * (sig[0, 1] + sig[1, 0]), 0.5 * (sig[0, 2] + sig[2, 0]),
-           0.5 * (sig[1, 2] + sig[2, 1]), w, V, A, R)
+def _split(w, V, sp, sm):
+    """ductile.element.split_stress of one element from its eigenpairs ``w``, ``V``."""
     for a in range(3):
         for b in range(3):
             p_ab = 0.0
@@ -288,21 +327,28 @@ def _healthy(F, f, e):
 
 
 @njit(cache=True)
-def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in,
-                   F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out):
+def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in, F_out, eps_out, nu_out, epsp_out, epse_out,
+                   sig_out, sp_out, sm_out, f_out, fp_out, fm_out, sums):
     """Every output of ductile.physics.evaluate for the elements ``lo .. hi - 1``.
 
     One call per block of elements, with the per-element helpers inlined: a call per element would
     pass (and reference-count) some thirty array arguments, which cost more than its arithmetic.
     ``par`` holds lambda, mu, phi, psi and the two plastic limits; ``flags`` viscous, plastic (a
-    plastic strain is given), update (plasticity on) and split.
+    plastic strain is given), update (plasticity on) and split. Returns the number of unhealthy
+    elements; ``sums`` (3,) receives the block's sum of ``vol (phi tr(nu)^2 + 2 psi nu:nu)``, the
+    largest finite ``|entry|`` of its tensile and compressive forces and 1 if one is NaN.
     """
     lam, mu, phi, psi, g1, g2 = par[0], par[1], par[2], par[3], par[4], par[5]
     viscous, plastic, update, split = flags[0], flags[1], flags[2], flags[3]
+    keep_p = plastic or update  # else the plastic strain is zero and not returned
     F, Fd, eps, ep, dev = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     sig, nu, sp, sm = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    G, V, w, A, R = np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+    G, A, R = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    nb = hi - lo
+    S6, w, V = np.empty((nb, 6)), np.empty((nb, 3)), np.empty((nb, 3, 3))
+    T = np.empty((_EIG_ROWS, nb))
     bad = 0
+    power, big, nan = 0.0, 0.0, 0.0
     for e in range(lo, hi):
         _gradient(x, tets, B, e, F)
         _ata(F, F, eps)
@@ -316,39 +362,65 @@ def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in,
         for a in range(3):
             for b in range(3):
                 ee = eps[a, b] - ep[a, b]
-                epse_out[e, a, b] = ee
                 sig[a, b] = (2.0 * mu) * ee
                 F_out[e, a, b] = F[a, b]
                 eps_out[e, a, b] = eps[a, b]
-                epsp_out[e, a, b] = ep[a, b]
+                if keep_p:
+                    epsp_out[e, a, b] = ep[a, b]
+                    epse_out[e, a, b] = ee  # else the elastic strain is the strain (as in numpy)
             sig[a, a] += tr
         if viscous:
             _viscous_stress(v, tets, B, e, F, Fd, nu, phi, psi, sig, nu_out)
+            trn = nu[0, 0] + nu[1, 1] + nu[2, 2]
+            nn = 0.0
+            for a in range(3):
+                for b in range(3):
+                    nn += nu[a, b] * nu[a, b]
+            power += vol[e] * (phi * trn * trn + 2.0 * psi * nn)
         for a in range(3):
             for b in range(3):
                 sig_out[e, a, b] = sig[a, b]
         _forces_of(F, sig, B, e, vol[e], G, f_out)
+        if not _healthy(F, f_out, e):
+            bad += 1
         if split:
-            _split(sig, w, V, sp, sm, A, R)
+            j = e - lo
+            S6[j, 0], S6[j, 1], S6[j, 2] = sig[0, 0], sig[1, 1], sig[2, 2]
+            S6[j, 3], S6[j, 4], S6[j, 5] = (0.5 * (sig[0, 1] + sig[1, 0]), 0.5 * (sig[0, 2] + sig[2, 0]),
+                                            0.5 * (sig[1, 2] + sig[2, 1]))
+    if split:  # the eigenpairs of the whole block at once, then the split per element
+        _eigh_block(S6, nb, w, V, T, A, R)
+        for e in range(lo, hi):
+            _split(w[e - lo], V[e - lo], sp, sm)
             for a in range(3):
                 for b in range(3):
                     sp_out[e, a, b] = sp[a, b]
                     sm_out[e, a, b] = sm[a, b]
+                    F[a, b] = F_out[e, a, b]
             _forces_of(F, sp, B, e, vol[e], G, fp_out)
             _forces_of(F, sm, B, e, vol[e], G, fm_out)
-        if not _healthy(F, f_out, e):
-            bad += 1
+            for i in range(4):
+                for a in range(3):
+                    for y in (abs(fp_out[e, i, a]), abs(fm_out[e, i, a])):
+                        if y > big:
+                            big = y
+                        elif y != y:
+                            nan = 1.0
+    sums[0], sums[1], sums[2] = power, big, nan
     return bad
 
 
 @njit(cache=True, parallel=True)
 def _element_kernel(x, v, tets, B, vol, par, flags, eps_p_in,
-                    F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out):
+                    F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out, sums):
+    """:func:`_element_block` over all blocks in parallel; ``sums`` (blocks, 3) their sums (summed in block
+    order by the caller, so that the result does not depend on the threads' schedule)."""
     m = tets.shape[0]
     bad = 0
     for blk in prange((m + _BLOCK - 1) // _BLOCK):
         bad += _element_block(blk * _BLOCK, min(m, (blk + 1) * _BLOCK), x, v, tets, B, vol, par, flags, eps_p_in,
-                       F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out)
+                              F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out,
+                              fm_out, sums[blk])
     return bad
 
 
@@ -373,80 +445,109 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
     work = out
     names = ("F", "strain", "strain_rate", "plastic_strain", "elastic_strain", "stress", "stress_tensile",
              "stress_compressive")
-    o = [work_array(work, k, (m, 3, 3)) if (k != "strain_rate" or viscous)
-           and (not k.startswith("stress_") or split) else np.empty((0, 3, 3)) for k in names]
+    # without plasticity the plastic strain is zero (not returned) and the elastic strain is the strain
+    wanted = {"strain_rate": viscous, "plastic_strain": has_p, "elastic_strain": has_p, "stress_tensile": split,
+              "stress_compressive": split}
+    o = [work_array(work, k, (m, 3, 3)) if wanted.get(k, True) else np.empty((0, 3, 3)) for k in names]
     f, fp, fm = (work_array(work, k, (m, 4, 3)) if k == "forces" or split else np.empty((0, 4, 3))
                  for k in ("forces", "forces_tensile", "forces_compressive"))
     nu = o[2]
     par = np.array([material.lam, material.mu, material.phi, material.psi, material.elastic_limit,
                     material.plastic_limit], dtype=float)
     flags = np.array([viscous, plastic_strain is not None, bool(plasticity), bool(split)])
+    sums = np.zeros(((m + _BLOCK - 1) // _BLOCK, 3))
     bad = _element_kernel(x, v, np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
-                    np.ascontiguousarray(vol, dtype=float), par, flags, eps_p_in,
-                    o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7], f, fp, fm)
+                          np.ascontiguousarray(vol, dtype=float), par, flags, eps_p_in,
+                          o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7], f, fp, fm, sums)
+    scale = None
+    if split:
+        scale = math.nan if sums[:, 2].any() else float(sums[:, 1].max(initial=0.0))
     return ElementState(o[0], o[1], nu if viscous else None, o[3] if has_p else None,
-                        o[4], o[5], o[6] if split else None, o[7] if split else None,
-                        f, fp if split else None, fm if split else None, unhealthy=int(bad))
+                        o[4] if has_p else o[1], o[5], o[6] if split else None, o[7] if split else None,
+                        f, fp if split else None, fm if split else None, unhealthy=int(bad),
+                        viscous_power=float(sums[:, 0].sum()) / 4.0 if viscous else 0.0, split_force_scale=scale)
 
 
 @njit(cache=True, parallel=True)
 def _gather(indptr, slots, values, out):
+    """``out[n] = sum of values[slots[k]]`` over the node's incidence, each component summed in
+    incidence order (three components, the forces, in registers in one pass)."""
+    nc = out.shape[1]
     for n in prange(out.shape[0]):
-        for c in range(out.shape[1]):
-            s = 0.0
+        if nc == 3:
+            s0 = s1 = s2 = 0.0
             for k in range(indptr[n], indptr[n + 1]):
-                s += values[slots[k], c]
-            out[n, c] = s
+                s = slots[k]
+                s0 += values[s, 0]
+                s1 += values[s, 1]
+                s2 += values[s, 2]
+            out[n, 0], out[n, 1], out[n, 2] = s0, s1, s2
+            continue
+        for c in range(nc):
+            t = 0.0
+            for k in range(indptr[n], indptr[n + 1]):
+                t += values[slots[k], c]
+            out[n, c] = t
 
 
 @njit(cache=True, inline="always")
 def _mm_add(fx, fy, fz, atol, sign, z):
+    """``z += sign m(f)`` (ductile.element.outer_over_norm): the upper triangle only (``z`` is read
+    there; ``f_a f_b / |f|`` is symmetric bit for bit)."""
     nrm = math.sqrt(fx * fx + fy * fy + fz * fz)
     if not nrm <= atol:  # a NaN force is kept (as ductile.element.outer_over_norm)
-        f = (fx, fy, fz)
-        for a in range(3):
-            for b in range(3):
-                z[a, b] += sign * (f[a] * f[b] / nrm)
+        z[0, 0] += sign * (fx * fx / nrm)
+        z[0, 1] += sign * (fx * fy / nrm)
+        z[0, 2] += sign * (fx * fz / nrm)
+        z[1, 1] += sign * (fy * fy / nrm)
+        z[1, 2] += sign * (fy * fz / nrm)
+        z[2, 2] += sign * (fz * fz / nrm)
 
 
 @njit(cache=True, parallel=True)
 def _separation_kernel(indptr, slots, fp, fm, atol, vals, vecs):
     nn = vals.shape[0]
     for blk in prange((nn + _BLOCK - 1) // _BLOCK):
-        z = np.empty((3, 3))
-        Fp = np.empty(3)
-        Fm = np.empty(3)
-        w = np.empty(3)
-        V, A, R = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-        for n in range(blk * _BLOCK, min(nn, (blk + 1) * _BLOCK)):
-            _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, A, R, vals, vecs)
+        lo, hi = blk * _BLOCK, min(nn, (blk + 1) * _BLOCK)
+        _separation_block(lo, hi, indptr, slots, fp, fm, atol, vals, vecs)
 
 
-@njit(cache=True, inline="always")
-def _separation_node(n, indptr, slots, fp, fm, atol, z, Fp, Fm, w, V, A, R, vals, vecs):
-    """Separation tensor of node ``n`` (ductile.element.separation_tensors) and its largest eigenpair."""
-    z[:, :] = 0.0
-    Fp[:] = 0.0
-    Fm[:] = 0.0
-    for k in range(indptr[n], indptr[n + 1]):
-        s = slots[k]
+@njit(cache=True)
+def _separation_block(lo, hi, indptr, slots, fp, fm, atol, vals, vecs):
+    """Separation tensors of the nodes ``lo .. hi - 1`` (ductile.element.separation_tensors), then
+    their eigenpairs at once, then the largest one with the sign rule of
+    ductile.element.largest_eigenpairs (largest |component| positive)."""
+    nb = hi - lo
+    z, Fp, Fm = np.empty((3, 3)), np.empty(3), np.empty(3)
+    S6, w, V = np.empty((nb, 6)), np.empty((nb, 3)), np.empty((nb, 3, 3))
+    T, A, R = np.empty((_EIG_ROWS, nb)), np.empty((3, 3)), np.empty((3, 3))
+    for n in range(lo, hi):
+        z[:, :] = 0.0
+        Fp[:] = 0.0
+        Fm[:] = 0.0
+        for k in range(indptr[n], indptr[n + 1]):
+            s = slots[k]
+            for a in range(3):
+                Fp[a] += fp[s, a]
+                Fm[a] += fm[s, a]
+            _mm_add(fp[s, 0], fp[s, 1], fp[s, 2], atol, 1.0, z)
+            _mm_add(fm[s, 0], fm[s, 1], fm[s, 2], atol, -1.0, z)
+        _mm_add(Fp[0], Fp[1], Fp[2], atol, -1.0, z)
+        _mm_add(Fm[0], Fm[1], Fm[2], atol, 1.0, z)
+        j = n - lo
+        S6[j, 0], S6[j, 1], S6[j, 2] = 0.5 * z[0, 0], 0.5 * z[1, 1], 0.5 * z[2, 2]
+        S6[j, 3], S6[j, 4], S6[j, 5] = 0.25 * (z[0, 1] + z[0, 1]), 0.25 * (z[0, 2] + z[0, 2]), 0.25 * (z[1, 2] + z[1, 2])
+    _eigh_block(S6, nb, w, V, T, A, R)
+    for n in range(lo, hi):
+        j = n - lo
+        vals[n] = w[j, 2]
+        k = 0
+        for a in range(1, 3):
+            if abs(V[j, a, 2]) > abs(V[j, k, 2]):
+                k = a
+        sg = -1.0 if V[j, k, 2] < 0 else 1.0
         for a in range(3):
-            Fp[a] += fp[s, a]
-            Fm[a] += fm[s, a]
-        _mm_add(fp[s, 0], fp[s, 1], fp[s, 2], atol, 1.0, z)
-        _mm_add(fm[s, 0], fm[s, 1], fm[s, 2], atol, -1.0, z)
-    _mm_add(Fp[0], Fp[1], Fp[2], atol, -1.0, z)
-    _mm_add(Fm[0], Fm[1], Fm[2], atol, 1.0, z)
-    _eigh3(0.5 * z[0, 0], 0.5 * z[1, 1], 0.5 * z[2, 2], 0.25 * (z[0, 1] + z[1, 0]),
-           0.25 * (z[0, 2] + z[2, 0]), 0.25 * (z[1, 2] + z[2, 1]), w, V, A, R)
-    vals[n] = w[2]
-    k = 0  # sign rule of ductile.element.largest_eigenpairs: largest |component| positive
-    for a in range(1, 3):
-        if abs(V[a, 2]) > abs(V[k, 2]):
-            k = a
-    sg = -1.0 if V[k, 2] < 0 else 1.0
-    for a in range(3):
-        vecs[n, a] = sg * V[a, 2]
+            vecs[n, a] = sg * V[j, a, 2]
 
 
 class NodeGather:

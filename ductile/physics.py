@@ -54,6 +54,14 @@ class ElementState:
         Elements with a non-finite deformation gradient or force, or ``det F <= 0``,
         when the evaluation counted them (the compiled path does, in the same pass);
         None when it did not.
+    viscous_power : float or None
+        ``sum (vol/4) sigma_v : nu`` [W] (:func:`ductile.energy.viscous_power` of
+        ``strain_rate``; 0 without viscosity) when the evaluation summed it in its own
+        pass (the compiled path does); None when it did not.
+    split_force_scale : float or None
+        Largest absolute entry of ``forces_tensile`` and ``forces_compressive``
+        (:func:`ductile.element.max_abs`; NaN when one is NaN) when the evaluation took
+        it in its own pass (the compiled path does, with the split); None when it did not.
     """
 
     F: np.ndarray
@@ -68,6 +76,8 @@ class ElementState:
     forces_tensile: np.ndarray | None
     forces_compressive: np.ndarray | None
     unhealthy: int | None = None
+    viscous_power: float | None = None
+    split_force_scale: float | None = None
 
 
 def evaluate(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None,

@@ -387,7 +387,7 @@ class Simulation:
         if not np.isfinite(total).all():
             n = int(np.flatnonzero(~np.isfinite(total).all(axis=1))[0])
             raise SimulationError(f"non-finite force on node {n} at step {s.step} (t = {t:.6g} s)", None, s.step, t)
-        P = en.viscous_power(es.strain_rate, s.vol, self.material)
+        P = en.viscous_power(es.strain_rate, s.vol, self.material) if es.viscous_power is None else es.viscous_power
         return _Forces(total, fext, fc, per, es, s.vol, self.material, P)
 
     # ---- stepping -----------------------------------------------------------------------

@@ -186,7 +186,7 @@ class FractureModel:
         if es.forces_tensile is None or es.forces_compressive is None:
             raise ValueError("fracture detection needs physics.evaluate(..., split=True)")
         fp, fm = es.forces_tensile, es.forces_compressive
-        big = el.max_abs(fp, fm)
+        big = el.max_abs(fp, fm) if es.split_force_scale is None else es.split_force_scale
         # zeta is homogeneous of degree one in the forces. Its norms square
         # them, which overflows float64 above ~1e154 N (a huge Young's
         # modulus) and underflows below ~1e-154 N; only then are the forces
