@@ -326,13 +326,55 @@ def _healthy(F, f, e):
     return ok and J > 0
 
 
+@njit(cache=True, inline="always")
+def _power_density(nu, phi, psi):
+    """``phi tr(nu)^2 + 2 psi nu:nu`` (4 / vol times the element's viscous power, ductile.energy.viscous_power)."""
+    trn = nu[0, 0] + nu[1, 1] + nu[2, 2]
+    nn = 0.0
+    for a in range(3):
+        for b in range(3):
+            nn += nu[a, b] * nu[a, b]
+    return phi * trn * trn + 2.0 * psi * nn
+
+
 @njit(cache=True)
-def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in, F_out, eps_out, nu_out, epsp_out, epse_out,
-                   sig_out, sp_out, sm_out, f_out, fp_out, fm_out, sums):
+def _split_block(lo, hi, S6, F_out, B, vol, sp_out, sm_out, fp_out, fm_out):
+    """The split and its two force sets for the elements ``lo .. hi - 1`` of symmetric stresses ``S6``
+    (their eigenpairs at once); returns the largest finite ``|force entry|`` and 1.0 if one is NaN."""
+    nb = hi - lo
+    w, V, T = np.empty((nb, 3)), np.empty((nb, 3, 3)), np.empty((_EIG_ROWS, nb))
+    F, G, A, R, sp, sm = (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
+                          np.empty((3, 3)))
+    _eigh_block(S6, nb, w, V, T, A, R)
+    big, nan = 0.0, 0.0
+    for e in range(lo, hi):
+        _split(w[e - lo], V[e - lo], sp, sm)
+        for a in range(3):
+            for b in range(3):
+                sp_out[e, a, b] = sp[a, b]
+                sm_out[e, a, b] = sm[a, b]
+                F[a, b] = F_out[e, a, b]
+        _forces_of(F, sp, B, e, vol[e], G, fp_out)
+        _forces_of(F, sm, B, e, vol[e], G, fm_out)
+        for i in range(4):
+            for a in range(3):
+                for y in (abs(fp_out[e, i, a]), abs(fm_out[e, i, a])):
+                    if y > big:
+                        big = y
+                    elif y != y:
+                        nan = 1.0
+    return big, nan
+
+
+@njit(cache=True)
+def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in, F_out, eps_out, nu_out, epsp_out,  # noqa: C901
+                   epse_out, sig_out, sp_out, sm_out, f_out, fp_out, fm_out, sums):
     """Every output of ductile.physics.evaluate for the elements ``lo .. hi - 1``.
 
     One call per block of elements, with the per-element helpers inlined: a call per element would
     pass (and reference-count) some thirty array arguments, which cost more than its arithmetic.
+    (One body, not split further: moving the strain and stress part into an inlined helper
+    measured 40-80 ns per element slower, one thread, same state.)
     ``par`` holds lambda, mu, phi, psi and the two plastic limits; ``flags`` viscous, plastic (a
     plastic strain is given), update (plasticity on) and split. Returns the number of unhealthy
     elements; ``sums`` (3,) receives the block's sum of ``vol (phi tr(nu)^2 + 2 psi nu:nu)``, the
@@ -340,15 +382,12 @@ def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in, F_out, eps_
     """
     lam, mu, phi, psi, g1, g2 = par[0], par[1], par[2], par[3], par[4], par[5]
     viscous, plastic, update, split = flags[0], flags[1], flags[2], flags[3]
-    keep_p = plastic or update  # else the plastic strain is zero and not returned
+    keep_p = plastic or update  # else the plastic strain is zero and the elastic strain the strain (as in numpy)
     F, Fd, eps, ep, dev = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    sig, nu, sp, sm = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    G, A, R = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    nb = hi - lo
-    S6, w, V = np.empty((nb, 6)), np.empty((nb, 3)), np.empty((nb, 3, 3))
-    T = np.empty((_EIG_ROWS, nb))
+    sig, nu, G = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    S6 = np.empty((hi - lo if split else 0, 6))
     bad = 0
-    power, big, nan = 0.0, 0.0, 0.0
+    power = 0.0
     for e in range(lo, hi):
         _gradient(x, tets, B, e, F)
         _ata(F, F, eps)
@@ -367,16 +406,11 @@ def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in, F_out, eps_
                 eps_out[e, a, b] = eps[a, b]
                 if keep_p:
                     epsp_out[e, a, b] = ep[a, b]
-                    epse_out[e, a, b] = ee  # else the elastic strain is the strain (as in numpy)
+                    epse_out[e, a, b] = ee
             sig[a, a] += tr
         if viscous:
             _viscous_stress(v, tets, B, e, F, Fd, nu, phi, psi, sig, nu_out)
-            trn = nu[0, 0] + nu[1, 1] + nu[2, 2]
-            nn = 0.0
-            for a in range(3):
-                for b in range(3):
-                    nn += nu[a, b] * nu[a, b]
-            power += vol[e] * (phi * trn * trn + 2.0 * psi * nn)
+            power += vol[e] * _power_density(nu, phi, psi)
         for a in range(3):
             for b in range(3):
                 sig_out[e, a, b] = sig[a, b]
@@ -388,25 +422,9 @@ def _element_block(lo, hi, x, v, tets, B, vol, par, flags, eps_p_in, F_out, eps_
             S6[j, 0], S6[j, 1], S6[j, 2] = sig[0, 0], sig[1, 1], sig[2, 2]
             S6[j, 3], S6[j, 4], S6[j, 5] = (0.5 * (sig[0, 1] + sig[1, 0]), 0.5 * (sig[0, 2] + sig[2, 0]),
                                             0.5 * (sig[1, 2] + sig[2, 1]))
+    sums[0] = power
     if split:  # the eigenpairs of the whole block at once, then the split per element
-        _eigh_block(S6, nb, w, V, T, A, R)
-        for e in range(lo, hi):
-            _split(w[e - lo], V[e - lo], sp, sm)
-            for a in range(3):
-                for b in range(3):
-                    sp_out[e, a, b] = sp[a, b]
-                    sm_out[e, a, b] = sm[a, b]
-                    F[a, b] = F_out[e, a, b]
-            _forces_of(F, sp, B, e, vol[e], G, fp_out)
-            _forces_of(F, sm, B, e, vol[e], G, fm_out)
-            for i in range(4):
-                for a in range(3):
-                    for y in (abs(fp_out[e, i, a]), abs(fm_out[e, i, a])):
-                        if y > big:
-                            big = y
-                        elif y != y:
-                            nan = 1.0
-    sums[0], sums[1], sums[2] = power, big, nan
+        sums[1], sums[2] = _split_block(lo, hi, S6, F_out, B, vol, sp_out, sm_out, fp_out, fm_out)
     return bad
 
 

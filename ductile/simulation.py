@@ -387,8 +387,26 @@ class Simulation:
         if not np.isfinite(total).all():
             n = int(np.flatnonzero(~np.isfinite(total).all(axis=1))[0])
             raise SimulationError(f"non-finite force on node {n} at step {s.step} (t = {t:.6g} s)", None, s.step, t)
-        P = en.viscous_power(es.strain_rate, s.vol, self.material) if es.viscous_power is None else es.viscous_power
+        P = self._viscous_power(es, t)
         return _Forces(total, fext, fc, per, es, s.vol, self.material, P)
+
+    def _viscous_power(self, es: ElementState, t: float) -> float:
+        """The step's viscous power for the ledger; one beyond float64 (squared strain rates overflow
+        before the forces do) ends the run naming the element with the largest strain rate."""
+        s = self.state
+        if es.viscous_power is not None:  # summed by the compiled evaluation
+            P = es.viscous_power
+        else:
+            with np.errstate(over="ignore", invalid="ignore"):
+                P = en.viscous_power(es.strain_rate, s.vol, self.material)
+        if math.isfinite(P):
+            return P
+        assert es.strain_rate is not None  # a finite power without viscosity is 0
+        nu = np.abs(es.strain_rate).reshape(s.n_elements, -1).max(axis=1)
+        e = int(np.argmax(np.where(np.isnan(nu), np.inf, nu)))
+        raise SimulationError(f"viscous power beyond float64 at step {s.step} (t = {t:.6g} s): element {e} has the "
+                              f"largest strain rate entry ({nu[e]:.3g} 1/s); time step {self.h:.3g} s, bound "
+                              f"{self.stable_dt:.3g} s", e, s.step, t)
 
     # ---- stepping -----------------------------------------------------------------------
     def _apply_velocity_constraints(self, v: np.ndarray, t_vel: float) -> None:

@@ -238,6 +238,29 @@ def test_numba_element_fields_and_sums_agree():
         assert np.abs(fvec[sep] - vecs[sep]).max() <= 1e-10
 
 
+def test_numba_sums_of_the_pass_equal_the_reference_reductions():
+    """The compiled pass also sums the viscous power and takes the force scale of the split; the
+    reference is :func:`ductile.energy.viscous_power` and :func:`ductile.element.max_abs` of the
+    returned arrays. The power is a sum in another order (blocks of 512, then the blocks): 1e-12
+    relative as for the fields (rounding ~1e-15 for these sizes); the scale is a maximum, so exact."""
+    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    from ductile import energy as en
+
+    m, x, v, eps_p = _deformed("sphere.msh", 3)
+    B, vol = el.shape_gradients(m.points[m.tets])
+    b = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, eps_p, viscosity=True, plasticity=True, split=True)
+    assert b.viscous_power == pytest.approx(en.viscous_power(b.strain_rate, vol, MAT), rel=RTOL)
+    assert b.viscous_power > 0
+    assert b.split_force_scale == el.max_abs(b.forces_tensile, b.forces_compressive)
+    c = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, None, viscosity=False, plasticity=False)
+    assert c.viscous_power == 0.0 and c.split_force_scale is None
+    assert c.plastic_strain is None and c.elastic_strain is c.strain  # no copy without plasticity (numpy's rule)
+    x = x.copy()
+    x[m.tets[3, 1]] = np.nan
+    d = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, None, viscosity=True, plasticity=False, split=True)
+    assert math.isnan(d.split_force_scale) and math.isnan(el.max_abs(d.forces_tensile, d.forces_compressive))
+
+
 def test_numba_elastic_only_and_nonfinite():
     fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
     m, x, v, _ = _deformed("bar.msh", 2)
