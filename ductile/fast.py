@@ -9,10 +9,14 @@ same closed-form eigensolver, :func:`ductile.element.symmetric_eigh`, with a
 cyclic Jacobi iteration where numpy falls back to ``eigh``), and the tests
 compare both paths whenever numba is installed.
 
-* :func:`evaluate_mesh`: one pass over the elements, parallel (``prange``):
-  deformation gradient, strain, strain rate, plastic update, stress,
-  tensile/compressive split and the three force sets, and the count of
-  elements the step check would refuse (``ElementState.unhealthy``).
+* :func:`evaluate_mesh`: one pass over the elements, parallel (``prange``)
+  over blocks of 512: deformation gradient, strain, strain rate, plastic
+  update, stress, tensile/compressive split and the three force sets, the
+  count of elements the step check would refuse (``ElementState.unhealthy``),
+  the viscous power and the split's force scale (summed per block, then in
+  block order: independent of the threads' schedule).
+* :func:`_eigh_block`: the closed form, stage by stage over a block of
+  matrices (the element stresses, the node separation tensors).
 * :class:`NodeGather`: the element-to-node sum as a per-node gather over the
   node-to-element incidence (CSR), parallel over nodes and free of races;
   ``separation_eigenpairs`` fuses the separation tensor of every node with its

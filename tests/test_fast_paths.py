@@ -83,6 +83,45 @@ def test_symmetric_eigh_matches_numpy_eigh(name):
         assert (d <= 1e-13 * scale[ok] / gap[ok]).all()
 
 
+@pytest.mark.parametrize("name", list(_spectra(np.random.default_rng(0), 2)))
+def test_numba_block_eigensolver_matches_numpy_eigh(name):
+    """The compiled eigensolver (the closed form by stages over a block, Jacobi where it is not
+    trusted) on the same spectra, with the bounds of the numpy closed form above."""
+    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    A = _spectra(np.random.default_rng(7))[name]
+    m = len(A)
+    a6 = np.ascontiguousarray(np.stack([A[:, 0, 0], A[:, 1, 1], A[:, 2, 2], A[:, 0, 1], A[:, 0, 2], A[:, 1, 2]], 1))
+    w, V = np.empty((m, 3)), np.empty((m, 3, 3))
+    fast._eigh_block(a6, m, w, V, np.empty((fast._EIG_ROWS, m)), np.empty((3, 3)), np.empty((3, 3)))
+    w0, V0 = np.linalg.eigh(A)
+    scale = np.maximum(np.abs(w0).max(axis=1), 1e-300)
+    assert (np.abs(w - w0).max(axis=1) <= 1e-13 * scale + 1e-300).all()
+    res = np.abs(np.einsum("eij,ejk->eik", A, V) - V * w[:, None, :]).max(axis=(1, 2))
+    assert (res <= 1e-13 * scale + 1e-300).all()
+    assert np.abs(np.einsum("eji,ejk->eik", V, V) - np.eye(3)).max() <= 1e-13
+    P = np.matmul(V * np.maximum(w, 0)[:, None, :], np.swapaxes(V, 1, 2))
+    P0 = np.matmul(V0 * np.maximum(w0, 0)[:, None, :], np.swapaxes(V0, 1, 2))
+    assert (np.abs(P - P0).max(axis=(1, 2)) <= 1e-13 * scale + 1e-300).all()
+    # and the numpy closed form where both trust it: the same operations, libm against numpy's
+    # acos/cos/hypot (a few ulp), so 1e-14 of the scale
+    wn, Vn = el.symmetric_eigh(A)
+    assert (np.abs(w - wn).max(axis=1) <= 1e-14 * scale + 1e-300).all()
+
+
+def test_numba_block_eigensolver_edge_cases():
+    """Zero and multiples of I come back as given (signed zeros included); NaN or inf gives NaN."""
+    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    a6 = np.array([[0.0] * 6, [2.0, 2.0, 2.0, 0, 0, 0], [-0.0, -0.0, -0.0, 0, 0, 0], [np.nan, 1, 1, 0, 0, 0],
+                   [np.inf, np.inf, np.inf, 0, 0, 0], [1.0, 2.0, 3.0, 0, 0, 0]])
+    m = len(a6)
+    w, V = np.empty((m, 3)), np.empty((m, 3, 3))
+    fast._eigh_block(a6, m, w, V, np.empty((fast._EIG_ROWS, m)), np.empty((3, 3)), np.empty((3, 3)))
+    assert w[0].tolist() == [0.0, 0.0, 0.0] and w[1].tolist() == [2.0, 2.0, 2.0]
+    assert np.signbit(w[2]).all() and (V[:3] == np.eye(3)).all()
+    assert np.isnan(w[3]).all() and np.isnan(V[3]).all() and np.isnan(w[4]).all()
+    assert w[5] == pytest.approx([1.0, 2.0, 3.0], rel=1e-15)
+
+
 def test_closed_form_carries_the_generic_case():
     """The numpy fallback is for repeated pairs only: random matrices stay in the closed form."""
     A = _spectra(np.random.default_rng(3))["random"]
@@ -332,6 +371,42 @@ def test_numba_scene_gives_the_same_fracture_events(scene):
         seen = len(a.events)
         assert len(a.events) == len(b.events) and a.dt == pytest.approx(b.dt, rel=1e-12)
     assert any(e.get("kind") == "fracture" for e in a.events), "the scene should fracture within the steps run"
+
+
+def test_numba_thesis_cube_parts_where_the_normal_is_undetermined():
+    """The thesis cube's fracture history differs between the backends; the first difference must be
+    a tie: at its first fracture node 0's largest separation eigenvalue is doubly repeated (within
+    1e-12 relative, test_thesis_cube_first_fracture_is_a_tie), so its normal is any vector of a plane
+    and LAPACK (numpy's fallback) and the Jacobi rotations (numba's) may choose differently."""
+    pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    from ductile import backends
+    from ductile_verification.cases.thesis import expanding_cube
+
+    a = expanding_cube()
+    backends.set_default_backend("numba")
+    try:
+        b = expanding_cube()
+    finally:
+        backends.set_default_backend("numpy")
+    assert (a.backend, b.backend) == ("numpy", "numba")
+    for _ in range(200):
+        s = b.state
+        es = b.evaluate(split=True)  # the state the step's detection sees
+        w = np.linalg.eigvalsh(el.separation_tensors(es.forces_tensile, es.forces_compressive, s.tets, s.n_nodes))
+        seen = len(a.events)
+        a.step(1)
+        b.step(1)
+        fa = [e for e in a.events[seen:] if e.get("kind") == "fracture"]
+        fb = [e for e in b.events[seen:] if e.get("kind") == "fracture"]
+        if [(e["node"], e["step"]) for e in fa] != [(e["node"], e["step"]) for e in fb]:
+            _assert_tie(a.model.last_separation, b.model.last_separation, fa, fb, a.material.toughness)
+            return
+        for x, y in zip(fa, fb):
+            if np.abs(np.subtract(x["normal"], y["normal"])).max() > 1e-9:
+                n = x["node"]
+                assert abs(w[n, -1] - w[n, -2]) <= 1e-12 * abs(w[n, -1]), (n, w[n])
+                return
+    pytest.fail("the backends did not part within 200 steps: the test's premise changed")
 
 
 def _assert_tie(va, vb, fa, fb, tau):
