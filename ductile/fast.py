@@ -241,6 +241,11 @@ def _forces_of(F, S, B, e, vol, G, out):
 
 
 _BLOCK = 512  # elements per parallel task: scratch arrays are allocated per task, not per element
+#: Elements below which the kernels run in the calling thread (the same blocks in the same order, so
+#: the same bits): on this 2-core machine a parallel region cost 0.2-0.3 ms to start (numba's workqueue
+#: layer), and one thread was as fast or faster up to 3-6k elements (elastic step at 240 elements
+#: 0.10-0.23 ms against 0.49-0.63 ms; fracture step at 6,480: 3.5-5.2 ms against 3.8-4.6 ms).
+_PARALLEL_MIN = 8192
 
 
 @njit(cache=True, inline="always")
@@ -446,6 +451,20 @@ def _element_kernel(x, v, tets, B, vol, par, flags, eps_p_in,
     return bad
 
 
+@njit(cache=True)
+def _element_kernel_serial(x, v, tets, B, vol, par, flags, eps_p_in, F_out, eps_out, nu_out, epsp_out, epse_out,
+                           sig_out, sp_out, sm_out, f_out, fp_out, fm_out, sums):
+    """:func:`_element_kernel` in one thread, the same blocks in the same order (small meshes: see
+    ``_PARALLEL_MIN``)."""
+    m = tets.shape[0]
+    bad = 0
+    for blk in range((m + _BLOCK - 1) // _BLOCK):
+        bad += _element_block(blk * _BLOCK, min(m, (blk + 1) * _BLOCK), x, v, tets, B, vol, par, flags, eps_p_in,
+                              F_out, eps_out, nu_out, epsp_out, epse_out, sig_out, sp_out, sm_out, f_out, fp_out,
+                              fm_out, sums[blk])
+    return bad
+
+
 def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None, tets: np.ndarray,
                   material: Material, plastic_strain: np.ndarray | None = None, *, viscosity: bool = True,
                   plasticity: bool = True, split: bool = False, out: dict | None = None) -> ElementState:
@@ -478,7 +497,8 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
                     material.plastic_limit], dtype=float)
     flags = np.array([viscous, plastic_strain is not None, bool(plasticity), bool(split)])
     sums = np.zeros(((m + _BLOCK - 1) // _BLOCK, 3))
-    bad = _element_kernel(x, v, np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
+    kernel = _element_kernel if m >= _PARALLEL_MIN else _element_kernel_serial
+    bad = kernel(x, v, np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
                           np.ascontiguousarray(vol, dtype=float), par, flags, eps_p_in,
                           o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7], f, fp, fm, sums)
     scale = None
@@ -490,12 +510,12 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
                         viscous_power=float(sums[:, 0].sum()) / 4.0 if viscous else 0.0, split_force_scale=scale)
 
 
-@njit(cache=True, parallel=True)
-def _gather(indptr, slots, values, out):
-    """``out[n] = sum of values[slots[k]]`` over the node's incidence, each component summed in
-    incidence order (three components, the forces, in registers in one pass)."""
+@njit(cache=True)
+def _gather_range(lo, hi, indptr, slots, values, out):
+    """``out[n] = sum of values[slots[k]]`` over the incidence of the nodes ``lo .. hi - 1``, each component
+    summed in incidence order (three components, the forces, in registers in one pass)."""
     nc = out.shape[1]
-    for n in prange(out.shape[0]):
+    for n in range(lo, hi):
         if nc == 3:
             s0 = s1 = s2 = 0.0
             for k in range(indptr[n], indptr[n + 1]):
@@ -510,6 +530,14 @@ def _gather(indptr, slots, values, out):
             for k in range(indptr[n], indptr[n + 1]):
                 t += values[slots[k], c]
             out[n, c] = t
+
+
+@njit(cache=True, parallel=True)
+def _gather(indptr, slots, values, out):
+    """:func:`_gather_range` over blocks of nodes in parallel."""
+    nn = out.shape[0]
+    for blk in prange((nn + _BLOCK - 1) // _BLOCK):
+        _gather_range(blk * _BLOCK, min(nn, (blk + 1) * _BLOCK), indptr, slots, values, out)
 
 
 @njit(cache=True, inline="always")
@@ -528,6 +556,7 @@ def _mm_add(fx, fy, fz, atol, sign, z):
 
 @njit(cache=True, parallel=True)
 def _separation_kernel(indptr, slots, fp, fm, atol, vals, vecs):
+    """:func:`_separation_block` over blocks of nodes in parallel."""
     nn = vals.shape[0]
     for blk in prange((nn + _BLOCK - 1) // _BLOCK):
         lo, hi = blk * _BLOCK, min(nn, (blk + 1) * _BLOCK)
@@ -595,7 +624,10 @@ class NodeGather:
         tail = values.shape[2:]
         flat = np.ascontiguousarray(values.reshape(4 * self.n_elements, -1))
         out = np.empty((self.n_nodes, flat.shape[1]))
-        _gather(self.indptr, self.slots, flat, out)
+        if self.n_elements >= _PARALLEL_MIN:
+            _gather(self.indptr, self.slots, flat, out)
+        else:
+            _gather_range(0, self.n_nodes, self.indptr, self.slots, flat, out)
         return out.reshape((self.n_nodes,) + tail)
 
     def separation_eigenpairs(self, f_plus: np.ndarray, f_minus: np.ndarray, rtol: float = 1e-14,
@@ -607,7 +639,12 @@ class NodeGather:
         fm = np.ascontiguousarray(f_minus, dtype=float).reshape(-1, 3)
         vals = np.empty(self.n_nodes)
         vecs = np.empty((self.n_nodes, 3))
-        _separation_kernel(self.indptr, self.slots, fp, fm, el.zero_force_tolerance(fp, fm, rtol, scale), vals, vecs)
+        atol = el.zero_force_tolerance(fp, fm, rtol, scale)
+        if self.n_elements >= _PARALLEL_MIN:
+            _separation_kernel(self.indptr, self.slots, fp, fm, atol, vals, vecs)
+        else:  # the same blocks in the same order, in this thread
+            for lo in range(0, self.n_nodes, _BLOCK):
+                _separation_block(lo, min(self.n_nodes, lo + _BLOCK), self.indptr, self.slots, fp, fm, atol, vals, vecs)
         return vals, vecs
 
 

@@ -300,6 +300,26 @@ def test_numba_sums_of_the_pass_equal_the_reference_reductions():
     assert math.isnan(d.split_force_scale) and math.isnan(el.max_abs(d.forces_tensile, d.forces_compressive))
 
 
+def test_numba_parallel_and_one_thread_give_the_same_bits(monkeypatch):
+    """Small meshes run the kernels in the calling thread, large ones in parallel, over the same
+    blocks: the results must be the same bit for bit (fields, sums, gathers, separation pairs),
+    whatever the threads' schedule. Expected: exact equality."""
+    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    m, x, v, eps_p = _deformed("bar.msh", 8)
+    B, vol = el.shape_gradients(m.points[m.tets])
+    runs = []
+    for threshold in (10 ** 9, 0):  # one thread, then parallel
+        monkeypatch.setattr(fast, "_PARALLEL_MIN", threshold)
+        es = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, eps_p, viscosity=True, plasticity=True, split=True)
+        g = fast.NodeGather(m.tets, m.n_nodes)
+        runs.append([es.forces, es.forces_tensile, es.stress_compressive, es.plastic_strain, es.viscous_power,
+                     es.split_force_scale, g(es.forces), *g.separation_eigenpairs(es.forces_tensile,
+                                                                                  es.forces_compressive)])
+    assert m.n_elements > 2 * 512  # more than one block per thread
+    for a, b in zip(*runs):
+        assert np.array_equal(np.asarray(a).view(np.int64), np.asarray(b).view(np.int64))
+
+
 def test_numba_elastic_only_and_nonfinite():
     fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
     m, x, v, _ = _deformed("bar.msh", 2)

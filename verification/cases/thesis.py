@@ -181,10 +181,11 @@ def scaling_row(size, h, workdir: str, steps: int) -> dict:
                     "a step here (forces, split, separation tensors, fracture detection) on the gmsh box of "
                     "387 elements must beat that"),
               Check("scaling_exponent", 1.2,
-                    "a step is O(m) (batched kernels, bincount scatter, one eigen-decomposition per "
-                    "element and node): the fitted exponent of step time against element count from "
-                    "1k elements up stays at or below 1 plus a margin for cache effects; above 1.2 "
-                    "something is superlinear"),
+                    "a step is O(m) (batched kernels, sparse scatter, one eigen-decomposition per "
+                    "element and node): the exponent of step time against element count between the "
+                    "two largest boxes (full: 12.6k and 106k elements, both past a 4 MB cache's worth "
+                    "of element state; quick: 386 and 5k) stays at or below 1 plus a margin for cache "
+                    "effects; above 1.2 something is superlinear"),
               ], quick=True)
 def thesis_case_study(ctx: Context) -> Outcome:
     max_tets, max_steps = (80, 400) if ctx.quick else (600, 3000)
@@ -192,7 +193,9 @@ def thesis_case_study(ctx: Context) -> Outcome:
     scaling = [scaling_row(s, h, str(ctx.workdir), 30 if i < 3 else 5)
                for i, (s, h) in enumerate(SCALING_QUICK if ctx.quick else SCALING_FULL)]
     at386 = min(scaling, key=lambda r: abs(r["tets"] - 386))
-    big = [r for r in scaling if r["tets"] >= 1000]
+    # the two largest boxes: a slope from two points (a fit through a single point, as quick mode had
+    # with 'from 1k elements up', is meaningless), past the fixed cost per step of the small ones
+    big = sorted(scaling, key=lambda r: r["tets"])[-2:]
     k = fit_rate(np.array([r["tets"] for r in big], float), np.array([r["median_step_s"] for r in big]))[0]
 
     # ours at the thesis' counts: the fracture stage nearest each thesis count
