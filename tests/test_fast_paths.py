@@ -59,10 +59,8 @@ def _spectra(rng, m=4000):
     return out
 
 
-@pytest.mark.parametrize("name", list(_spectra(np.random.default_rng(0), 2)))
-def test_symmetric_eigh_matches_numpy_eigh(name):
-    A = _spectra(np.random.default_rng(7))[name]
-    w, V = el.symmetric_eigh(A)
+def _assert_like_eigh(A, w, V):
+    """Eigenpairs ``w`` (ascending), ``V`` (columns) of ``A`` against numpy.linalg.eigh."""
     w0, V0 = np.linalg.eigh(A)
     scale = np.maximum(np.abs(w0).max(axis=1), 1e-300)
     # backward-stable 3x3 eigensolvers: eigenvalues and residuals to a few u * |A|; 1e-13 ~ 450 u
@@ -81,6 +79,13 @@ def test_symmetric_eigh_matches_numpy_eigh(name):
         ok = gap > 1e-3 * scale
         d = np.minimum(np.abs(V[ok, :, k] - V0[ok, :, k]), np.abs(V[ok, :, k] + V0[ok, :, k])).max(axis=1)
         assert (d <= 1e-13 * scale[ok] / gap[ok]).all()
+    return scale
+
+
+@pytest.mark.parametrize("name", list(_spectra(np.random.default_rng(0), 2)))
+def test_symmetric_eigh_matches_numpy_eigh(name):
+    A = _spectra(np.random.default_rng(7))[name]
+    _assert_like_eigh(A, *el.symmetric_eigh(A))
 
 
 @pytest.mark.parametrize("name", list(_spectra(np.random.default_rng(0), 2)))
@@ -93,18 +98,10 @@ def test_numba_block_eigensolver_matches_numpy_eigh(name):
     a6 = np.ascontiguousarray(np.stack([A[:, 0, 0], A[:, 1, 1], A[:, 2, 2], A[:, 0, 1], A[:, 0, 2], A[:, 1, 2]], 1))
     w, V = np.empty((m, 3)), np.empty((m, 3, 3))
     fast._eigh_block(a6, m, w, V, np.empty((fast._EIG_ROWS, m)), np.empty((3, 3)), np.empty((3, 3)))
-    w0, V0 = np.linalg.eigh(A)
-    scale = np.maximum(np.abs(w0).max(axis=1), 1e-300)
-    assert (np.abs(w - w0).max(axis=1) <= 1e-13 * scale + 1e-300).all()
-    res = np.abs(np.einsum("eij,ejk->eik", A, V) - V * w[:, None, :]).max(axis=(1, 2))
-    assert (res <= 1e-13 * scale + 1e-300).all()
-    assert np.abs(np.einsum("eji,ejk->eik", V, V) - np.eye(3)).max() <= 1e-13
-    P = np.matmul(V * np.maximum(w, 0)[:, None, :], np.swapaxes(V, 1, 2))
-    P0 = np.matmul(V0 * np.maximum(w0, 0)[:, None, :], np.swapaxes(V0, 1, 2))
-    assert (np.abs(P - P0).max(axis=(1, 2)) <= 1e-13 * scale + 1e-300).all()
-    # and the numpy closed form where both trust it: the same operations, libm against numpy's
-    # acos/cos/hypot (a few ulp), so 1e-14 of the scale
-    wn, Vn = el.symmetric_eigh(A)
+    scale = _assert_like_eigh(A, w, V)
+    # and the numpy closed form: the same operations, libm against numpy's acos/cos/hypot (a few
+    # ulp) where both trust it, LAPACK against Jacobi where neither does; 1e-14 of the scale
+    wn, _ = el.symmetric_eigh(A)
     assert (np.abs(w - wn).max(axis=1) <= 1e-14 * scale + 1e-300).all()
 
 
