@@ -73,9 +73,8 @@ def constraint_work(mass: np.ndarray, v0: np.ndarray, v: np.ndarray, force: np.n
     an impulsive velocity jump (start/end of a ramp) gives a node; ``x - x0``
     would count such a jump twice. ``mask`` selects the driven components.
     """
-    rows = np.nonzero(mask)[0]  # the driven entries only (the same numbers as masking the full arrays)
-    v0m, vm = v0[mask], v[mask]
-    reaction = mass[rows] * (vm - v0m) / dt - force[mask]
+    v0m, vm = v0[mask], v[mask]  # the driven entries only (the same numbers as masking the full arrays)
+    reaction = np.broadcast_to(mass[:, None], v.shape)[mask] * (vm - v0m) / dt - force[mask]
     return 0.5 * dt * float(np.sum(reaction * (v0m + vm)))
 
 

@@ -128,7 +128,9 @@ def _eigh_block(a, nb, w, V, T, A, R):
     blocks ``a[j] = (a00, a11, a22, a01, a02, a12)``, ``j < nb``.
 
     The closed form of :func:`ductile.element._closed_form_eigh`, the same operations in the same
-    order, written as one loop per stage over the block (``T``: ``(_EIG_ROWS, nb)`` scratch) so
+    order on every row it trusts (on the others, which the fallback replaces, ``r`` and the order
+    may differ: ``r = 0`` where ``p = 0``, ``-1`` where numpy's ``clip`` keeps a NaN), written as
+    one loop per stage over the block (``T``: ``(_EIG_ROWS, nb)`` scratch) so
     that the stages run at the processors' throughput instead of one element's chain of
     dependent square roots, divisions and trigonometric calls at a time (1.7x measured); where
     the closed form is not trusted, :func:`_eigh_fallback` (``A``, ``R``: its 3x3 scratch).

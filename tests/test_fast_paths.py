@@ -106,17 +106,22 @@ def test_numba_block_eigensolver_matches_numpy_eigh(name):
 
 
 def test_numba_block_eigensolver_edge_cases():
-    """Zero and multiples of I come back as given (signed zeros included); NaN or inf gives NaN."""
+    """Zero and multiples of I come back as given (signed zeros included); NaN or inf gives NaN;
+    a tiny matrix (1e-110: ``p**3`` underflows to 0) is solved, not a division by zero (the
+    per-element solver before the block one raised ZeroDivisionError there). Expected values
+    exact where given back, else to 1e-15 relative (a few ulp of the closed form's rounding)."""
     fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
     a6 = np.array([[0.0] * 6, [2.0, 2.0, 2.0, 0, 0, 0], [-0.0, -0.0, -0.0, 0, 0, 0], [np.nan, 1, 1, 0, 0, 0],
-                   [np.inf, np.inf, np.inf, 0, 0, 0], [1.0, 2.0, 3.0, 0, 0, 0]])
+                   [np.inf, np.inf, np.inf, 0, 0, 0], [1.0, 2.0, 3.0, 0, 0, 0],
+                   [1e-110, 2e-110, 3e-110, 0.5e-110, 0, 0]])
     m = len(a6)
     w, V = np.empty((m, 3)), np.empty((m, 3, 3))
     fast._eigh_block(a6, m, w, V, np.empty((fast._EIG_ROWS, m)), np.empty((3, 3)), np.empty((3, 3)))
     assert w[0].tolist() == [0.0, 0.0, 0.0] and w[1].tolist() == [2.0, 2.0, 2.0]
     assert np.signbit(w[2]).all() and (V[:3] == np.eye(3)).all()
-    assert np.isnan(w[3]).all() and np.isnan(V[3]).all() and np.isnan(w[4]).all()
+    assert np.isnan(w[3]).all() and np.isnan(V[3]).all() and np.isnan(w[4]).all() and np.isnan(V[4]).all()
     assert w[5] == pytest.approx([1.0, 2.0, 3.0], rel=1e-15)
+    assert w[6] == pytest.approx(np.linalg.eigvalsh(np.array([[1, 0.5, 0], [0.5, 2, 0], [0, 0, 3]])) * 1e-110, rel=1e-15)
 
 
 def test_closed_form_carries_the_generic_case():
@@ -300,7 +305,8 @@ def test_numba_sums_of_the_pass_equal_the_reference_reductions():
 def test_numba_parallel_and_one_thread_give_the_same_bits(monkeypatch):
     """Small meshes run the kernels in the calling thread, large ones in parallel, over the same
     blocks: the results must be the same bit for bit (fields, sums, gathers, separation pairs),
-    whatever the threads' schedule. Expected: exact equality."""
+    whatever the threads' schedule. Expected: exact equality. (With one numba thread this checks
+    the two compiled code paths, not a schedule.)"""
     fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
     m, x, v, eps_p = _deformed("bar.msh", 8)
     B, vol = el.shape_gradients(m.points[m.tets])

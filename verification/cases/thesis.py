@@ -184,8 +184,9 @@ def scaling_row(size, h, workdir: str, steps: int) -> dict:
                     "a step is O(m) (batched kernels, sparse scatter, one eigen-decomposition per "
                     "element and node): the exponent of step time against element count between the "
                     "two largest boxes (full: 12.6k and 106k elements, both past a 4 MB cache's worth "
-                    "of element state; quick: 386 and 5k) stays at or below 1 plus a margin for cache "
-                    "effects; above 1.2 something is superlinear"),
+                    "of element state) stays at or below 1 plus a margin for cache effects; above 1.2 "
+                    "something is superlinear (quick: 386 and 5k elements, where the fixed cost per "
+                    "step lowers the slope: a guard against gross superlinearity only)"),
               ], quick=True)
 def thesis_case_study(ctx: Context) -> Outcome:
     max_tets, max_steps = (80, 400) if ctx.quick else (600, 3000)
