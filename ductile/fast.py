@@ -250,6 +250,13 @@ _BLOCK = 512  # elements per parallel task: scratch arrays are allocated per tas
 _PARALLEL_MIN = 8192
 
 
+def _parallel(m: int) -> bool:
+    """Whether a mesh of ``m`` elements takes the parallel kernels: at least ``_PARALLEL_MIN`` elements
+    and more than one numba thread (with one thread the parallel kernels only add their start-up:
+    the thesis case's 12.6k box took 14.4 ms per step with them, 6.7 ms without)."""
+    return m >= _PARALLEL_MIN and numba.get_num_threads() > 1
+
+
 @njit(cache=True, inline="always")
 def _gradient(x, tets, B, e, F):
     """``F = P B`` of element ``e`` (ductile.element.deformation_gradient), gathering its nodes."""
@@ -499,7 +506,7 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
                     material.plastic_limit], dtype=float)
     flags = np.array([viscous, plastic_strain is not None, bool(plasticity), bool(split)])
     sums = np.zeros(((m + _BLOCK - 1) // _BLOCK, 3))
-    kernel = _element_kernel if m >= _PARALLEL_MIN else _element_kernel_serial
+    kernel = _element_kernel if _parallel(m) else _element_kernel_serial
     bad = kernel(x, v, np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
                           np.ascontiguousarray(vol, dtype=float), par, flags, eps_p_in,
                           o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7], f, fp, fm, sums)
@@ -626,7 +633,7 @@ class NodeGather:
         tail = values.shape[2:]
         flat = np.ascontiguousarray(values.reshape(4 * self.n_elements, -1))
         out = np.empty((self.n_nodes, flat.shape[1]))
-        if self.n_elements >= _PARALLEL_MIN:
+        if _parallel(self.n_elements):
             _gather(self.indptr, self.slots, flat, out)
         else:
             _gather_range(0, self.n_nodes, self.indptr, self.slots, flat, out)
@@ -642,7 +649,7 @@ class NodeGather:
         vals = np.empty(self.n_nodes)
         vecs = np.empty((self.n_nodes, 3))
         atol = el.zero_force_tolerance(fp, fm, rtol, scale)
-        if self.n_elements >= _PARALLEL_MIN:
+        if _parallel(self.n_elements):
             _separation_kernel(self.indptr, self.slots, fp, fm, atol, vals, vecs)
         else:  # the same blocks in the same order, in this thread
             for lo in range(0, self.n_nodes, _BLOCK):

@@ -311,8 +311,8 @@ def test_numba_parallel_and_one_thread_give_the_same_bits(monkeypatch):
     m, x, v, eps_p = _deformed("bar.msh", 8)
     B, vol = el.shape_gradients(m.points[m.tets])
     runs = []
-    for threshold in (10 ** 9, 0):  # one thread, then parallel
-        monkeypatch.setattr(fast, "_PARALLEL_MIN", threshold)
+    for parallel in (False, True):  # one thread, then the parallel kernels
+        monkeypatch.setattr(fast, "_parallel", lambda m, p=parallel: p)
         es = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, eps_p, viscosity=True, plasticity=True, split=True)
         g = fast.NodeGather(m.tets, m.n_nodes)
         runs.append([es.forces, es.forces_tensile, es.stress_compressive, es.plastic_strain, es.viscous_power,

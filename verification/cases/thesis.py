@@ -191,7 +191,7 @@ def scaling_row(size, h, workdir: str, steps: int) -> dict:
 def thesis_case_study(ctx: Context) -> Outcome:
     max_tets, max_steps = (80, 400) if ctx.quick else (600, 3000)
     stages, run = fracture_stages(max_tets, max_steps)
-    scaling = [scaling_row(s, h, str(ctx.workdir), 30 if i < 3 else 5)
+    scaling = [scaling_row(s, h, str(ctx.workdir), 30 if i < 3 else 15)  # medians of 15: this machine scatters
                for i, (s, h) in enumerate(SCALING_QUICK if ctx.quick else SCALING_FULL)]
     at386 = min(scaling, key=lambda r: abs(r["tets"] - 386))
     # the two largest boxes: a slope from two points (a fit through a single point, as quick mode had
