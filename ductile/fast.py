@@ -508,8 +508,8 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
     sums = np.zeros(((m + _BLOCK - 1) // _BLOCK, 3))
     kernel = _element_kernel if _parallel(m) else _element_kernel_serial
     bad = kernel(x, v, np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
-                          np.ascontiguousarray(vol, dtype=float), par, flags, eps_p_in,
-                          o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7], f, fp, fm, sums)
+                 np.ascontiguousarray(vol, dtype=float), par, flags, eps_p_in,
+                 o[0], o[1], nu, o[3], o[4], o[5], o[6], o[7], f, fp, fm, sums)
     scale = None
     if split:
         scale = math.nan if sums[:, 2].any() else float(sums[:, 1].max(initial=0.0))

@@ -332,8 +332,7 @@ class Simulation:
                       else self._evaluate(plastic_update=plastic_update, out=out))
             except np.linalg.LinAlgError as e:
                 F = el.deformation_gradient(s.element_points("x"), s.B)
-                big = np.abs(F).reshape(len(F), -1).max(axis=1)
-                k = int(np.argmax(np.where(np.isfinite(big), big, np.inf)))
+                k, big = _largest_entry(F)
                 raise SimulationError(f"element evaluation failed at step {s.step} (t = {t:.6g} s): {e}; element "
                                       f"{k} has the largest deformation gradient entry ({big[k]:.3g}): the stresses "
                                       f"left the float64 range (time step {self.h:.3g} s, bound "
@@ -402,8 +401,7 @@ class Simulation:
         if math.isfinite(P):
             return P
         assert es.strain_rate is not None  # a finite power without viscosity is 0
-        nu = np.abs(es.strain_rate).reshape(s.n_elements, -1).max(axis=1)
-        e = int(np.argmax(np.where(np.isnan(nu), np.inf, nu)))
+        e, nu = _largest_entry(es.strain_rate)
         raise SimulationError(f"viscous power beyond float64 at step {s.step} (t = {t:.6g} s): element {e} has the "
                               f"largest strain rate entry ({nu[e]:.3g} 1/s); time step {self.h:.3g} s, bound "
                               f"{self.stable_dt:.3g} s", e, s.step, t)
@@ -651,6 +649,13 @@ def _comp(c: Condition) -> np.ndarray:
     from .loads import components_mask
 
     return components_mask(getattr(c, "components", None))
+
+
+def _largest_entry(a: np.ndarray) -> tuple[int, np.ndarray]:
+    """The element whose ``a[e]`` has the largest absolute entry (a non-finite entry counts as
+    largest), and every element's largest absolute entry: whom an error message names."""
+    big = np.abs(a).reshape(len(a), -1).max(axis=1)
+    return int(np.argmax(np.where(np.isfinite(big), big, np.inf))), big
 
 
 def _det3(F: np.ndarray) -> np.ndarray:
