@@ -658,23 +658,34 @@ class NodeGather:
 
 
 def warm_up() -> dict:
-    """Compile the kernels or load them from the on-disk cache; seconds and which it was."""
-    from .mesh import TetMesh
+    """Compile the kernels or load them from the on-disk cache; seconds and which it was.
+
+    Both the one-thread kernels and, with more than one numba thread, the parallel ones (which a
+    mesh of ``_PARALLEL_MIN`` elements or more takes), so that no step of a run pays for either.
+    """
+    global _PARALLEL_MIN
+    from .element import shape_gradients
     from .material import preset
 
     t0 = time.perf_counter()
     pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
-    mesh = TetMesh(pts, np.array([[0, 1, 2, 3]]))
-    from .element import shape_gradients
-
+    tets = np.array([[0, 1, 2, 3]])
     B, vol = shape_gradients(pts[None])
-    es = evaluate_mesh(B, vol, pts * 1.01, np.zeros((4, 3)), mesh.tets, preset("demo_ductile"), np.zeros((1, 3, 3)),
-                       split=True)
-    g = NodeGather(mesh.tets, 4)
-    g(es.forces)
-    assert es.forces_tensile is not None and es.forces_compressive is not None
-    g.separation_eigenpairs(es.forces_tensile, es.forces_compressive)
+    kept = _PARALLEL_MIN
+    try:
+        for threshold in (kept, 0):  # 0: one element takes the parallel kernels (when threads > 1)
+            _PARALLEL_MIN = threshold
+            es = evaluate_mesh(B, vol, pts * 1.01, np.zeros((4, 3)), tets, preset("demo_ductile"),
+                               np.zeros((1, 3, 3)), split=True)
+            g = NodeGather(tets, 4)
+            g(es.forces)
+            assert es.forces_tensile is not None and es.forces_compressive is not None
+            g.separation_eigenpairs(es.forces_tensile, es.forces_compressive)
+    finally:
+        _PARALLEL_MIN = kept
     seconds = time.perf_counter() - t0
-    hits = sum(sum(k.stats.cache_hits.values()) for k in (_element_kernel, _gather, _separation_kernel))
+    kernels = (_element_kernel, _element_kernel_serial, _gather, _gather_range, _separation_kernel,
+               _separation_block)
+    hits = sum(sum(k.stats.cache_hits.values()) for k in kernels)
     return {"seconds": seconds, "source": "on-disk cache" if hits else "compiled",
             "threads": int(numba.get_num_threads())}

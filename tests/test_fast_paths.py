@@ -323,6 +323,31 @@ def test_numba_parallel_and_one_thread_give_the_same_bits(monkeypatch):
         assert np.array_equal(np.asarray(a).view(np.int64), np.asarray(b).view(np.int64))
 
 
+def test_numba_warm_up_loads_every_kernel_a_run_takes():
+    """``warm_up`` must leave no compile or cache load to a run's first step: in a fresh
+    process, after it, every kernel the paths call (one-thread, and parallel with two or more
+    numba threads) has a compiled signature, and a second process loads them from the cache.
+    Expected: all six kernels typed with 2 threads, the one-thread ones with 1; second source
+    "on-disk cache"."""
+    pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = ("import json; from ductile import fast; w = fast.warm_up(); print(json.dumps(dict(w, typed={"
+            "k: len(getattr(fast, k).signatures) for k in ('_element_kernel', '_element_kernel_serial', "
+            "'_gather', '_gather_range', '_separation_kernel', '_separation_block')})))")
+    for threads, parallel in (("2", 1), ("1", 0)):
+        env = dict(os.environ, NUMBA_NUM_THREADS=threads)
+        runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
+                                          text=True).stdout) for _ in range(2)]
+        typed = runs[1]["typed"]
+        assert all(typed[k] >= 1 for k in ("_element_kernel_serial", "_gather_range", "_separation_block"))
+        assert all((typed[k] >= 1) == bool(parallel) for k in ("_element_kernel", "_gather", "_separation_kernel"))
+        assert runs[1]["source"] == "on-disk cache" and runs[1]["threads"] == int(threads)
+
+
 def test_numba_elastic_only_and_nonfinite():
     fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
     m, x, v, _ = _deformed("bar.msh", 2)
