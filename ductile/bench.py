@@ -16,6 +16,12 @@ hits all cases alike):
   the same deformed configuration; interpolation plus assembly are timed,
   the basis is built once.
 
+Each case is also run on its own after the interleaved samples (consecutive
+steps, ``elements_per_second_sustained``): between interleaved samples every
+other case's arrays pass through the caches, so the sustained rate is what a
+run of one case sees, and may be higher; the ratios are those of the
+interleaved samples.
+
 Each simulation case runs with every requested backend (``numpy``, the
 reference path, and ``numba``, the compiled path of :mod:`ductile.fast`).
 The result also holds the ratios of the cases measured in the same run, the
@@ -196,6 +202,7 @@ def bench_size(n_elements: int, backends: Sequence[str], repeats: int = 5) -> di
         samples["skfem"].append(_time(asm, k_asm))
     med = {key: float(np.median(v)) for key, v in samples.items()}
     rate = {key: m / t for key, t in med.items()}
+    sustained = _sustained(sims, asm, med)
     ratios: dict[str, float] = {}
     for b in backends:
         for case in CASES:
@@ -207,7 +214,26 @@ def bench_size(n_elements: int, backends: Sequence[str], repeats: int = 5) -> di
     mem = {f"fracture/{b}": _peak_memory(mesh, "fracture", b) for b in backends}
     return {"elements": m, "nodes": mesh.n_nodes, "steps_per_sample": k, "assemblies_per_sample": k_asm,
             "repeats": repeats, "seconds_per_step": med, "elements_per_second": rate, "ratios": ratios,
-            "peak_memory_bytes_per_element": mem, "samples": samples}
+            "peak_memory_bytes_per_element": mem, "samples": samples,
+            "seconds_per_step_sustained": sustained,
+            "elements_per_second_sustained": {key: m / t for key, t in sustained.items()}}
+
+
+def _sustained(sims: dict[str, Any], asm: Callable[[], Any], med: dict[str, float],
+               seconds: float = 0.5) -> dict[str, float]:
+    """Seconds per step of each case run on its own: consecutive steps (about ``seconds`` each, at
+    least 5) of one case after the interleaved samples, as a run steps one simulation.
+
+    The interleaved samples give the ratios (the machine's load hits every case alike); between
+    them every other case's arrays pass through the caches. This is the rate a run of one case
+    sees (on this project's machine the compiled elastic step at 175k ran 1.9x faster so).
+    """
+    out = {}
+    for key, fn in [(k, s.step) for k, s in sims.items()] + [("skfem", asm)]:
+        k = max(5, int(seconds / med[key]))
+        fn()  # the caches now hold this case's arrays, as in a run of it
+        out[key] = _time(fn, k)
+    return out
 
 
 def bench_events(n_elements: int, n_events: int = 20, seed: int = 0) -> dict[str, Any]:
@@ -311,6 +337,10 @@ def format_table(result: dict[str, Any]) -> str:
     lines.append("elements/s " + "".join(f"{k:>17s}" for k in keys))
     for r in result["sizes"]:
         lines.append(f"{r['elements']:>10d} " + "".join(f"{r['elements_per_second'][k]:>17.3g}" for k in keys))
+    lines.append("sustained  " + "".join(f"{k:>17s}" for k in keys) + "   (consecutive steps of one case)")
+    for r in result["sizes"]:
+        sus = r.get("elements_per_second_sustained", {})
+        lines.append(f"{r['elements']:>10d} " + "".join(f"{sus.get(k, math.nan):>17.3g}" for k in keys))
     rkeys = list(result["sizes"][0]["ratios"]) if result["sizes"] else []
     for rk in rkeys:
         lines.append(f"ratio {rk:34s}" + "".join(f"{r['ratios'][rk]:>9.2f}" for r in result["sizes"]))
@@ -334,8 +364,10 @@ def plot(result: dict[str, Any], path: str | os.PathLike) -> Path:
     fig, ax = plt.subplots(figsize=(8, 4), dpi=110)
     w = 0.8 / len(keys)
     for j, k in enumerate(keys):
-        ax.bar(np.arange(len(rows)) + (j - (len(keys) - 1) / 2) * w,
-               [r["elements_per_second"][k] for r in rows], w, label=k)
+        at = np.arange(len(rows)) + (j - (len(keys) - 1) / 2) * w
+        ax.bar(at, [r["elements_per_second"][k] for r in rows], w, label=k)
+        ax.plot(at, [r.get("elements_per_second_sustained", {}).get(k, np.nan) for r in rows], "k_", ms=7,
+                label="sustained (one case alone)" if j == 0 else None)
     ax.set_xticks(np.arange(len(rows)), [f"{r['elements']:,}" for r in rows])
     ax.set_yscale("log")
     ax.set_xlabel("elements")
