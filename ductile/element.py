@@ -26,6 +26,7 @@ from scipy.sparse import csr_matrix
 
 __all__ = [
     "max_abs",
+    "largest_eigenvalues",
     "zero_force_tolerance",
     "edge_matrix",
     "signed_volumes",
@@ -385,6 +386,63 @@ def symmetric_eigh(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if fin.any():
             w[idx[fin]], v[idx[fin]] = np.linalg.eigh(a[idx[fin]])
     return w.reshape(lead + (3,)), v.reshape(lead + (3, 3))
+
+
+#: ``r`` below ``-1 + _DOUBLE_TOP``: the largest eigenvalue is (nearly) double, where ``acos``
+#: amplifies the rounding of ``r`` to ``u / sqrt(1 + r)`` (half the digits at ``r = -1``).
+_DOUBLE_TOP = 1e-6
+
+
+def largest_eigenvalues(t: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of each symmetric 3x3 block (eigenvalues only).
+
+    The trigonometric solution of the characteristic cubic, ``q + 2 p
+    cos(acos(r) / 3)`` (``q`` the mean of the diagonal, ``p`` the root mean
+    square of ``A - q I`` over six, ``r = det((A - q I) / p) / 2``), is the
+    largest root for every ``r`` in ``[-1, 1]``, but near ``r = -1`` (a double
+    largest eigenvalue, e.g. a uniaxial compression) ``acos`` turns the
+    rounding of ``r`` into an error of ``u / sqrt(1 + r)``: half the digits at
+    ``r = -1``. Those rows (``1 + r < 1e-6``) and non-finite ones are taken
+    from :func:`numpy.linalg.eigvalsh`; the others are within about ``1e-13
+    (|q| + p)`` of it. Each block is divided by its largest absolute entry
+    first, so ``p^3`` neither overflows nor underflows. Used where only
+    ``lambda_max`` is needed (the stable-step bounds, docs/method.md §10):
+    about 3.5x faster than :func:`numpy.linalg.eigvalsh` on large stacks.
+
+    Parameters
+    ----------
+    t : (..., 3, 3) array
+        Symmetric blocks.
+
+    Returns
+    -------
+    (...) array
+        NaN for a block with a non-finite entry.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    lead = t.shape[:-2]
+    a = t.reshape(-1, 3, 3)
+    if len(a) == 0:
+        return np.zeros(lead)
+    s = np.abs(a).reshape(len(a), 9).max(axis=1)
+    s = np.where(s > 0, s, 1.0)
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        a00, a11, a22 = a[:, 0, 0] / s, a[:, 1, 1] / s, a[:, 2, 2] / s
+        a01, a02, a12 = a[:, 0, 1] / s, a[:, 0, 2] / s, a[:, 1, 2] / s
+        q = (a00 + a11 + a22) / 3.0
+        b00, b11, b22 = a00 - q, a11 - q, a22 - q
+        p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)
+        det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02)
+        r = np.where(p > 0, np.clip(det / (2.0 * p ** 3), -1.0, 1.0), 0.0)
+        lam = s * (q + 2.0 * p * np.cos(np.arccos(r) / 3.0))
+    redo = ~(r >= -1.0 + _DOUBLE_TOP) | ~np.isfinite(lam)
+    if redo.any():
+        idx = np.flatnonzero(redo)
+        fin = np.isfinite(a[idx]).all(axis=(1, 2))
+        lam[idx] = np.nan
+        if fin.any():
+            lam[idx[fin]] = np.linalg.eigvalsh(a[idx[fin]])[:, -1]
+    return lam.reshape(lead)
 
 
 def split_stress(sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

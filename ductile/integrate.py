@@ -113,14 +113,14 @@ def element_step_bounds(x: np.ndarray, material: Material, *, B: np.ndarray | No
     else:
         F = el.deformation_gradient(x, np.asarray(B, dtype=np.float64))
     with np.errstate(invalid="ignore", over="ignore"):
-        g = np.linalg.eigvalsh(np.einsum("eia,eib->eab", B, B))[:, -1]
-        C = np.einsum("eka,ekb->eab", F, F)
-        stretch = np.linalg.eigvalsh(C)[:, -1]
+        g = el.largest_eigenvalues(np.matmul(np.swapaxes(B, 1, 2), B))
+        C = np.matmul(np.swapaxes(F, 1, 2), F)
+        stretch = el.largest_eigenvalues(C)
         eps = C - np.eye(3)
         if plastic_strain is not None:
             eps = eps - plastic_strain
         S = 0.5 * el.elastic_stress(eps, material.lam, material.mu)
-        s_max = np.maximum(np.linalg.eigvalsh(S)[:, -1], 0.0)
+        s_max = np.maximum(el.largest_eigenvalues(S), 0.0)
         rho = material.density
         omega2 = 4.0 * g / rho * ((3.0 * material.lam + 2.0 * material.mu) * stretch + s_max)
         if viscosity and material.viscous:

@@ -124,6 +124,31 @@ def test_numba_block_eigensolver_edge_cases():
     assert w[6] == pytest.approx(np.linalg.eigvalsh(np.array([[1, 0.5, 0], [0.5, 2, 0], [0, 0, 3]])) * 1e-110, rel=1e-15)
 
 
+@pytest.mark.parametrize("name", list(_spectra(np.random.default_rng(0), 2)))
+def test_largest_eigenvalues_match_numpy_eigvalsh(name):
+    """The eigenvalue-only closed form of the stable-step bounds against LAPACK. Expected: a few
+    units of rounding of ``|q| + p`` where ``acos`` is well conditioned; next to the rows it hands
+    to eigvalsh (``1 + r < 1e-6``, a double largest eigenvalue) ``acos`` amplifies the rounding
+    of ``r`` by ``1 / sqrt(1e-6)``: ``1.1e-16 * 1e3 = 1.1e-13``; bound 2e-13 of ``|q| + p``."""
+    A = _spectra(np.random.default_rng(7))[name]
+    ref = np.linalg.eigvalsh(A)[:, -1]
+    q = np.trace(A, axis1=1, axis2=2) / 3
+    p = np.sqrt(((A - q[:, None, None] * np.eye(3)) ** 2).sum(axis=(1, 2)) / 6)
+    assert (np.abs(el.largest_eigenvalues(A) - ref) <= 2e-13 * (np.abs(q) + p) + 1e-300).all()
+
+
+def test_largest_eigenvalues_edge_cases():
+    """Scaled by the largest entry first: 1e-200 I and 1e300 I come back exactly (no underflow of
+    ``p^3``, no overflow); zero gives 0, NaN or inf NaN; a uniaxial compression (double largest
+    eigenvalue 0) gives exactly 0 (eigvalsh); leading axes are kept."""
+    A = np.array([np.zeros((3, 3)), 1e-200 * np.eye(3), 1e300 * np.eye(3), np.diag([np.nan, 1, 1]),
+                  np.diag([np.inf, 1, 1]), np.diag([0.0, -5.0, 0.0])])
+    w = el.largest_eigenvalues(A)
+    assert w[:3].tolist() == [0.0, 1e-200, 1e300] and np.isnan(w[3:5]).all() and w[5] == 0.0
+    assert el.largest_eigenvalues(A[:4].reshape(2, 2, 3, 3)).shape == (2, 2)
+    assert el.largest_eigenvalues(np.zeros((0, 3, 3))).shape == (0,)
+
+
 def test_closed_form_carries_the_generic_case():
     """The numpy fallback is for repeated pairs only: random matrices stay in the closed form."""
     A = _spectra(np.random.default_rng(3))["random"]
