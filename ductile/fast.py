@@ -21,6 +21,10 @@ compare both paths whenever numba is installed.
   node-to-element incidence (CSR), parallel over nodes and free of races;
   ``separation_eigenpairs`` fuses the separation tensor of every node with its
   largest eigenpair.
+* :func:`element_step_bounds`: the stable-step terms of every element
+  (:func:`ductile.integrate.element_step_bounds`) and its smallest height,
+  in one pass: what the bound's re-evaluation after a step with fracture
+  events costs.
 
 Kernels are compiled with ``cache=True``: the first run on a machine compiles
 (and writes the cache beside this file), later runs load it
@@ -41,7 +45,7 @@ from . import element as el
 from .material import Material
 from .physics import ElementState, work_array
 
-__all__ = ["evaluate_mesh", "NodeGather", "warm_up"]
+__all__ = ["evaluate_mesh", "NodeGather", "element_step_bounds", "warm_up"]
 
 # numba's simple "workqueue" threading layer unless the user chose one: on this project's shared
 # 2-core machine the OpenMP layer's spin-waiting made the parallel kernels 3-5x slower than one
@@ -657,6 +661,132 @@ class NodeGather:
         return vals, vecs
 
 
+# ---- the stable-step terms (ductile.integrate.element_step_bounds) -----------------------------
+
+_DOUBLE_TOP = 1e-6  # as ductile.element._DOUBLE_TOP
+_FACES = el._FACES  # (4, 3) local nodes of each face (a constant array in the compiled code)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _largest_eig(a00, a11, a22, a01, a02, a12, A, R, w, V):
+    """ductile.element.largest_eigenvalues of one block: the trigonometric root on the block scaled by
+    its largest entry; Jacobi rotations where the largest root is (nearly) double, NaN if not finite."""
+    s = max(abs(a00), abs(a11), abs(a22), abs(a01), abs(a02), abs(a12))
+    s = s if s > 0 else 1.0
+    b0, b1, b2, b3, b4, b5 = a00 / s, a11 / s, a22 / s, a01 / s, a02 / s, a12 / s
+    q = (b0 + b1 + b2) / 3.0
+    c0, c1, c2 = b0 - q, b1 - q, b2 - q
+    p = math.sqrt((c0 * c0 + c1 * c1 + c2 * c2 + 2.0 * (b3 * b3 + b4 * b4 + b5 * b5)) / 6.0)
+    det = c0 * (c1 * c2 - b5 * b5) - b3 * (b3 * c2 - b5 * b4) + b4 * (b3 * b5 - c1 * b4)
+    r = min(1.0, max(-1.0, det / (2.0 * p ** 3))) if p > 0 else 0.0
+    lam = s * (q + 2.0 * p * math.cos(math.acos(r) / 3.0))
+    if r >= -1.0 + _DOUBLE_TOP and math.isfinite(lam):
+        return lam
+    if not (math.isfinite(a00) and math.isfinite(a11) and math.isfinite(a22) and math.isfinite(a01)
+            and math.isfinite(a02) and math.isfinite(a12)):
+        return math.nan
+    _jacobi3(a00, a11, a22, a01, a02, a12, w, V, A, R)
+    return w[2]
+
+
+@njit(cache=True)
+def _bounds_block(lo, hi, x, tets, B, eps_p, par, out):
+    """Terms of ductile.integrate.element_step_bounds for the elements ``lo .. hi - 1`` into ``out``
+    (rows g, stretch, omega2, c, dt, h: h the smallest height 3 |V| / largest face area, current
+    configuration, ductile.element.min_heights). ``par``: lam, mu, phi, psi, rho, viscous, plastic."""
+    lam, mu, phi, psi, rho = par[0], par[1], par[2], par[3], par[4]
+    viscous, plastic = par[5] != 0.0, par[6] != 0.0
+    F, A, R, V, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    P = np.empty((4, 3))
+    for e in range(lo, hi):
+        _gradient(x, tets, B, e, F)
+        g00 = g11 = g22 = g01 = g02 = g12 = 0.0
+        for i in range(4):  # B^T B
+            bx, by, bz = B[e, i, 0], B[e, i, 1], B[e, i, 2]
+            g00 += bx * bx
+            g11 += by * by
+            g22 += bz * bz
+            g01 += bx * by
+            g02 += bx * bz
+            g12 += by * bz
+        g = _largest_eig(g00, g11, g22, g01, g02, g12, A, R, w, V)
+        C00 = F[0, 0] * F[0, 0] + F[1, 0] * F[1, 0] + F[2, 0] * F[2, 0]
+        C11 = F[0, 1] * F[0, 1] + F[1, 1] * F[1, 1] + F[2, 1] * F[2, 1]
+        C22 = F[0, 2] * F[0, 2] + F[1, 2] * F[1, 2] + F[2, 2] * F[2, 2]
+        C01 = F[0, 0] * F[0, 1] + F[1, 0] * F[1, 1] + F[2, 0] * F[2, 1]
+        C02 = F[0, 0] * F[0, 2] + F[1, 0] * F[1, 2] + F[2, 0] * F[2, 2]
+        C12 = F[0, 1] * F[0, 2] + F[1, 1] * F[1, 2] + F[2, 1] * F[2, 2]
+        stretch = _largest_eig(C00, C11, C22, C01, C02, C12, A, R, w, V)
+        e00, e11, e22, e01, e02, e12 = C00 - 1.0, C11 - 1.0, C22 - 1.0, C01, C02, C12
+        if plastic:
+            e00 -= eps_p[e, 0, 0]
+            e11 -= eps_p[e, 1, 1]
+            e22 -= eps_p[e, 2, 2]
+            e01 -= eps_p[e, 0, 1]
+            e02 -= eps_p[e, 0, 2]
+            e12 -= eps_p[e, 1, 2]
+        tr = lam * (e00 + e11 + e22)
+        s_max = max(_largest_eig(0.5 * (2.0 * mu * e00 + tr), 0.5 * (2.0 * mu * e11 + tr),
+                                 0.5 * (2.0 * mu * e22 + tr), 0.5 * (2.0 * mu * e01), 0.5 * (2.0 * mu * e02),
+                                 0.5 * (2.0 * mu * e12), A, R, w, V), 0.0)
+        omega2 = 4.0 * g / rho * ((3.0 * lam + 2.0 * mu) * stretch + s_max)
+        c = 4.0 * g / rho * (3.0 * phi + 2.0 * psi) * stretch if viscous else 0.0
+        out[0, e], out[1, e], out[2, e], out[3, e] = g, stretch, omega2, c
+        out[4, e] = 4.0 / (c + math.sqrt(c * c + 4.0 * omega2))
+        for i in range(4):
+            n = tets[e, i]
+            P[i, 0], P[i, 1], P[i, 2] = x[n, 0], x[n, 1], x[n, 2]
+        out[5, e] = _min_height(P)
+
+
+@njit(cache=True, inline="always")
+def _min_height(P):
+    """``3 |V| / (largest face area)`` of the tetrahedron ``P`` (4, 3) (ductile.element.min_heights)."""
+    d1x, d1y, d1z = P[1, 0] - P[0, 0], P[1, 1] - P[0, 1], P[1, 2] - P[0, 2]
+    d2x, d2y, d2z = P[2, 0] - P[0, 0], P[2, 1] - P[0, 1], P[2, 2] - P[0, 2]
+    d3x, d3y, d3z = P[3, 0] - P[0, 0], P[3, 1] - P[0, 1], P[3, 2] - P[0, 2]
+    vol = abs(d1x * (d2y * d3z - d2z * d3y) - d2x * (d1y * d3z - d1z * d3y) + d3x * (d1y * d2z - d1z * d2y)) / 6.0
+    big = 0.0
+    for f in range(4):
+        i, j, k = _FACES[f, 0], _FACES[f, 1], _FACES[f, 2]
+        ux, uy, uz = P[j, 0] - P[i, 0], P[j, 1] - P[i, 1], P[j, 2] - P[i, 2]
+        vx, vy, vz = P[k, 0] - P[i, 0], P[k, 1] - P[i, 1], P[k, 2] - P[i, 2]
+        cx, cy, cz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        a = 0.5 * math.sqrt(cx * cx + cy * cy + cz * cz)
+        if a > big or a != a:
+            big = a
+    return 3.0 * vol / big
+
+
+@njit(cache=True, parallel=True)
+def _bounds_kernel(x, tets, B, eps_p, par, out):
+    """:func:`_bounds_block` over all blocks in parallel."""
+    m = tets.shape[0]
+    for blk in prange((m + _BLOCK - 1) // _BLOCK):
+        _bounds_block(blk * _BLOCK, min(m, (blk + 1) * _BLOCK), x, tets, B, eps_p, par, out)
+
+
+def element_step_bounds(x: np.ndarray, tets: np.ndarray, B: np.ndarray, material: Material,
+                        plastic_strain: np.ndarray | None = None, viscosity: bool = True) -> dict[str, np.ndarray]:
+    """:func:`ductile.integrate.element_step_bounds` on a whole mesh in one compiled pass, with the
+    smallest height of every element (``h``, :func:`ductile.element.min_heights`) beside the terms.
+
+    ``x`` the nodal ``(n, 3)`` positions, ``tets`` the connectivity, ``B`` the rest shape gradients.
+    """
+    m = len(tets)
+    par = np.array([material.lam, material.mu, material.phi, material.psi, material.density,
+                    float(bool(viscosity and material.viscous)), float(plastic_strain is not None)])
+    out = np.empty((6, m))
+    eps_p = np.zeros((1, 3, 3)) if plastic_strain is None else np.ascontiguousarray(plastic_strain, dtype=float)
+    args = (np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
+            eps_p, par, out)
+    if _parallel(m):
+        _bounds_kernel(*args)
+    else:
+        _bounds_block(0, m, *args)
+    return dict(zip(("g", "stretch", "omega2", "c", "dt", "h"), out))
+
+
 def warm_up() -> dict:
     """Compile the kernels or load them from the on-disk cache; seconds and which it was.
 
@@ -681,11 +811,12 @@ def warm_up() -> dict:
             g(es.forces)
             assert es.forces_tensile is not None and es.forces_compressive is not None
             g.separation_eigenpairs(es.forces_tensile, es.forces_compressive)
+            element_step_bounds(pts * 1.01, tets, B, preset("demo_ductile"), np.zeros((1, 3, 3)))
     finally:
         _PARALLEL_MIN = kept
     seconds = time.perf_counter() - t0
     kernels = (_element_kernel, _element_kernel_serial, _gather, _gather_range, _separation_kernel,
-               _separation_block)
+               _separation_block, _bounds_kernel, _bounds_block)
     hits = sum(sum(k.stats.cache_hits.values()) for k in kernels)
     return {"seconds": seconds, "source": "on-disk cache" if hits else "compiled",
             "threads": int(numba.get_num_threads())}

@@ -160,16 +160,18 @@ def nodal_step_bounds(b: dict[str, np.ndarray], tets: np.ndarray, element_mass: 
     return dt, om2, c
 
 
-def stable_time_step(x: np.ndarray, material: Material, *, B: np.ndarray | None = None,
+def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray | None = None,
                      tets: np.ndarray | None = None, vol: np.ndarray | None = None,
                      plastic_strain: np.ndarray | None = None, viscosity: bool = True,
-                     contact_dt: float = math.inf, safety: float = DEFAULT_SAFETY) -> tuple[float, dict]:
+                     contact_dt: float = math.inf, safety: float = DEFAULT_SAFETY,
+                     terms: dict[str, np.ndarray] | None = None) -> tuple[float, dict]:
     """The explicit stable step and the bounds it came from.
 
     Parameters
     ----------
-    x : (m, 4, 3) array
-        Element node positions in the current configuration.
+    x : (m, 4, 3) array or None
+        Element node positions in the current configuration (None when
+        ``terms`` are given).
     material : Material
     B : (m, 4, 3) array, optional
         Rest shape gradients; without them ``x`` is taken as the rest
@@ -188,6 +190,12 @@ def stable_time_step(x: np.ndarray, material: Material, *, B: np.ndarray | None 
         :func:`ductile.contact.contact_time_step` (``inf`` without contact).
     safety : float
         Factor ``C`` in ``(0, 1]``, applied to the element and contact bounds.
+    terms : dict of (m,) arrays, optional
+        The per-element terms of :func:`element_step_bounds` and ``h``, the
+        elements' smallest heights (:func:`ductile.element.min_heights`),
+        when the caller computed them
+        (:func:`ductile.fast.element_step_bounds`); then ``x`` is not read
+        and may be None, and ``B`` is needed only without ``vol``.
 
     Returns
     -------
@@ -209,12 +217,19 @@ def stable_time_step(x: np.ndarray, material: Material, *, B: np.ndarray | None 
     """
     if not (0 < safety <= 1):
         raise ValueError(f"safety factor must lie in (0, 1], got {safety}")
-    x = np.asarray(x)
-    if len(x) == 0:
+    if terms is None:
+        if x is None:
+            raise ValueError("stable_time_step needs the element positions x or their terms")
+        x = np.asarray(x)
+        if len(x):
+            with np.errstate(invalid="ignore", divide="ignore"):  # a degenerate element is refused below
+                terms = dict(element_step_bounds(x, material, B=B, plastic_strain=plastic_strain,
+                                                 viscosity=viscosity), h=el.min_heights(x))
+    if terms is None or len(terms["dt"]) == 0:
         return float(safety * contact_dt), {"element": math.inf, "contact": safety * contact_dt,
                                             "limiting": "contact", "limiting_element": -1, "limiting_node": -1,
                                             "h_min": math.inf}
-    b = element_step_bounds(x, material, B=B, plastic_strain=plastic_strain, viscosity=viscosity)
+    b = terms
     dt_e = b["dt"]
     bad = ~(dt_e > 0) | ~np.isfinite(b["omega2"])
     if bad.any():
@@ -224,8 +239,12 @@ def stable_time_step(x: np.ndarray, material: Material, *, B: np.ndarray | None 
     if tets is None:
         e, node, bound = int(np.argmin(dt_e)), -1, float(dt_e.min())
     else:
-        if vol is None:
-            vol = np.abs(el.signed_volumes(x)) if B is None else 1.0 / (6.0 * np.abs(np.linalg.det(B[:, 1:, :])))
+        if vol is None and B is not None:
+            vol = 1.0 / (6.0 * np.abs(np.linalg.det(B[:, 1:, :])))
+        elif vol is None:
+            if x is None:
+                raise ValueError("stable_time_step with terms needs vol or B")
+            vol = np.abs(el.signed_volumes(x))
         dt_n, _, _ = nodal_step_bounds(b, tets, material.density * np.asarray(vol) / 4.0)
         node = int(np.argmin(dt_n))
         bound = float(dt_n[node])
@@ -233,7 +252,8 @@ def stable_time_step(x: np.ndarray, material: Material, *, B: np.ndarray | None 
         e = int(at[np.argmin(dt_e[at])])
     bounds: dict[str, Any] = {"element": safety * bound, "contact": safety * contact_dt, "limiting_element": e,
               "limiting_node": node, "g": float(b["g"][e]), "stretch": float(b["stretch"][e]),
-              "element_dt": safety * float(dt_e[e]), "h_min": float(el.min_heights(x).min())}
+              "element_dt": safety * float(dt_e[e]),
+              "h_min": float(b["h"].min())}
     name = "element" if bounds["element"] <= bounds["contact"] else "contact"
     bounds["limiting"] = name
     return float(bounds[name]), bounds

@@ -236,9 +236,16 @@ class Simulation:
         """Re-evaluate the stable bound and choose the step (returns it)."""
         cdt = contact_time_step(self.obstacles, self.area, self.state.mass) if self.contact else math.inf
         s = self.state
-        bound, info = stable_time_step(s.element_points("x"), self.material, B=s.B, tets=s.tets, vol=s.vol,
-                                       plastic_strain=s.plastic_strain if self.plasticity else None,
-                                       viscosity=self.viscosity, contact_dt=cdt, safety=self.safety)
+        eps_p = s.plastic_strain if self.plasticity else None
+        terms, x = None, None
+        if self.backend == "numba":  # the same terms in one compiled pass
+            from . import fast
+
+            terms = fast.element_step_bounds(s.x, s.tets, s.B, self.material, eps_p, viscosity=self.viscosity)
+        else:
+            x = s.element_points("x")
+        bound, info = stable_time_step(x, self.material, B=s.B, tets=s.tets, vol=s.vol, plastic_strain=eps_p,
+                                       viscosity=self.viscosity, contact_dt=cdt, safety=self.safety, terms=terms)
         self.bounds = info
         self.stable_dt = bound
         if self.user_dt is not None:

@@ -352,7 +352,7 @@ def test_numba_warm_up_loads_every_kernel_a_run_takes():
     """``warm_up`` must leave no compile or cache load to a run's first step: in a fresh
     process, after it, every kernel the paths call (one-thread, and parallel with two or more
     numba threads) has a compiled signature, and a second process loads them from the cache.
-    Expected: all six kernels typed with 2 threads, the one-thread ones with 1; second source
+    Expected: all eight kernels typed with 2 threads, the one-thread ones with 1; second source
     "on-disk cache"."""
     pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
     import json
@@ -362,15 +362,65 @@ def test_numba_warm_up_loads_every_kernel_a_run_takes():
 
     code = ("import json; from ductile import fast; w = fast.warm_up(); print(json.dumps(dict(w, typed={"
             "k: len(getattr(fast, k).signatures) for k in ('_element_kernel', '_element_kernel_serial', "
-            "'_gather', '_gather_range', '_separation_kernel', '_separation_block')})))")
+            "'_gather', '_gather_range', '_separation_kernel', '_separation_block', '_bounds_kernel', "
+            "'_bounds_block')})))")
     for threads, parallel in (("2", 1), ("1", 0)):
         env = dict(os.environ, NUMBA_NUM_THREADS=threads)
         runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
                                           text=True).stdout) for _ in range(2)]
         typed = runs[1]["typed"]
-        assert all(typed[k] >= 1 for k in ("_element_kernel_serial", "_gather_range", "_separation_block"))
-        assert all((typed[k] >= 1) == bool(parallel) for k in ("_element_kernel", "_gather", "_separation_kernel"))
+        assert all(typed[k] >= 1 for k in ("_element_kernel_serial", "_gather_range", "_separation_block",
+                                           "_bounds_block"))
+        assert all((typed[k] >= 1) == bool(parallel) for k in ("_element_kernel", "_gather", "_separation_kernel",
+                                                               "_bounds_kernel"))
         assert runs[1]["source"] == "on-disk cache" and runs[1]["threads"] == int(threads)
+
+
+@pytest.mark.parametrize("plastic,viscous", [(True, True), (False, False)])
+def test_numba_step_bounds_agree_with_numpy(monkeypatch, plastic, viscous):
+    """The compiled stable-step terms against ductile.integrate.element_step_bounds and
+    ductile.element.min_heights on a deformed committed mesh, one thread and parallel, and the
+    bound they give. Expected: 1e-12 of each field's scale (the same formulas in another
+    summation order; the closed-form eigenvalues are within 2e-13 of LAPACK either way); the
+    same limiting node and element."""
+    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    from ductile.integrate import element_step_bounds, stable_time_step
+    from ductile.material import preset
+
+    m, x, _, eps_p = _deformed("bar.msh", 5)
+    mat = preset("demo_ductile")
+    B, vol = el.shape_gradients(m.points[m.tets])
+    ep = eps_p if plastic else None
+    ref = element_step_bounds(x[m.tets], mat, B=B, plastic_strain=ep, viscosity=viscous)
+    ref["h"] = el.min_heights(x[m.tets])
+    for parallel in (False, True):
+        monkeypatch.setattr(fast, "_parallel", lambda n, p=parallel: p)
+        got = fast.element_step_bounds(x, m.tets, B, mat, ep, viscosity=viscous)
+        for k in ("g", "stretch", "omega2", "c", "dt", "h"):
+            assert _rel(got[k], ref[k]) <= RTOL if np.abs(ref[k]).max() > 0 else not got[k].any()
+        a = stable_time_step(x[m.tets], mat, B=B, tets=m.tets, vol=vol, plastic_strain=ep, viscosity=viscous)
+        b = stable_time_step(None, mat, B=B, tets=m.tets, vol=vol, terms=got)
+        assert b[0] == pytest.approx(a[0], rel=RTOL) and b[1]["h_min"] == pytest.approx(a[1]["h_min"], rel=RTOL)
+        assert (b[1]["limiting_node"], b[1]["limiting_element"]) == (a[1]["limiting_node"], a[1]["limiting_element"])
+
+
+def test_numba_step_bounds_name_the_bad_element_as_numpy_does():
+    """A NaN node makes its elements' terms NaN, and the bound's refusal names the same (first)
+    element on both paths. Expected: identical messages."""
+    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    from ductile.integrate import stable_time_step
+    from ductile.material import preset
+
+    m, x, _, _ = _deformed("bar.msh", 6)
+    x[m.tets[7, 2]] = np.nan
+    B, vol = el.shape_gradients(m.points[m.tets])
+    mat = preset("demo_ductile")
+    msgs = []
+    for terms in (None, fast.element_step_bounds(x, m.tets, B, mat)):
+        with pytest.raises(ValueError) as info:
+            stable_time_step(None if terms else x[m.tets], mat, B=B, tets=m.tets, vol=vol, terms=terms)
+        msgs.append(str(info.value))
+    assert msgs[0] == msgs[1] and "element" in msgs[0]
 
 
 def test_numba_elastic_only_and_nonfinite():
