@@ -188,9 +188,9 @@ def bench_size(n_elements: int, backends: Sequence[str], repeats: int = 5) -> di
         for case in CASES:
             sims[f"{case}/{b}"] = _simulation(mesh, case, b)
     dt = min(s.dt for s in sims.values())
-    for s in sims.values():  # one step for all, and a warm-up step (first-touch allocation, numba load)
-        s.user_dt = s.dt = dt
-        s.step(1)
+    for s in sims.values():  # one step for all; two warm-up steps (numba load, and the first touch of
+        s.user_dt = s.dt = dt  # both workspaces the steps alternate: at 175k the first step into the
+        s.step(2)              # second one took 210 ms against 40-45 ms after)
     k = _steps_for(m)
     asm = _skfem_assembly(mesh, next(iter(sims.values())).state.x)
     asm()
@@ -236,14 +236,17 @@ def _sustained(sims: dict[str, Any], asm: Callable[[], Any], med: dict[str, floa
     return out
 
 
-def bench_events(n_elements: int, n_events: int = 20, seed: int = 0) -> dict[str, Any]:
+def bench_events(n_elements: int, n_events: int = 20, seed: int = 0,
+                 backends: Sequence[str] = ("numpy",)) -> dict[str, Any]:
     """Time per fracture event (split plus fragment pass) on a stretched bar of about ``n_elements``.
 
     The events are planes of random orientation through the interior nodes
     nearest the centre of the bar (a growing cluster of cracks of the same
     size in elements on both meshes). Process CPU time per event; the
     mesh-dependent refresh a simulation does after a step with events
-    (masses, time-step bound, scatter operator) is timed separately.
+    (masses, time-step bound, scatter operator) is timed separately, in wall
+    time (the compiled one runs in parallel), per backend
+    (``refresh_ms_by_backend``; ``refresh_ms`` is the numpy one's).
     """
     from .fracture.fragments import separate_fragments
     from .fracture.model import FractureModel
@@ -265,13 +268,16 @@ def bench_events(n_elements: int, n_events: int = 20, seed: int = 0) -> dict[str
             separate_fragments(st, model.topology, model.last_event.fragment_candidates, model.origin)
             splits += 1
         times.append(time.process_time() - t0)
-    sim = _simulation(mesh, "elastic", "numpy")
-    t0 = time.process_time()
-    sim._refresh("fracture")
-    refresh = time.process_time() - t0
+    refresh = {}
+    for b in dict.fromkeys(("numpy", *backends)):
+        sim = _simulation(mesh, "fracture", b)
+        sim._refresh("fracture")  # the first also loads what a refresh calls
+        t0 = time.perf_counter()
+        sim._refresh("fracture")
+        refresh[b] = 1e3 * (time.perf_counter() - t0)
     return {"elements": mesh.n_elements, "events": len(times), "splits": splits,
             "median_ms": 1e3 * float(np.median(times)), "mean_ms": 1e3 * float(np.mean(times)),
-            "refresh_ms": 1e3 * refresh}
+            "refresh_ms": refresh["numpy"], "refresh_ms_by_backend": refresh}
 
 
 def _numba_compile() -> dict[str, Any] | None:
@@ -314,7 +320,7 @@ def run_bench(sizes: Sequence[int] = DEFAULT_SIZES, backends: Sequence[str] = ("
     out["events"] = []
     for n in event_sizes:
         say(f"fracture events on ~{n} elements")
-        out["events"].append(bench_events(n))
+        out["events"].append(bench_events(n, backends=backends))
     out["machine"]["load_average"] = machine_info()["load_average"]  # after the run: the load it saw
     if len(out["events"]) == 2:
         a, b = out["events"]
@@ -350,7 +356,8 @@ def format_table(result: dict[str, Any]) -> str:
     for e in result.get("events", []):
         lines.append(f"fracture event on {e['elements']} elements: median {e['median_ms']:.2f} ms "
                      f"({e['splits']}/{e['events']} split), mesh refresh after a step with events "
-                     f"{e['refresh_ms']:.1f} ms")
+                     + ", ".join(f"{b} {ms:.1f} ms" for b, ms in e.get("refresh_ms_by_backend",
+                                                                       {"numpy": e["refresh_ms"]}).items()))
     return "\n".join(lines)
 
 

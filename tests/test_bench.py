@@ -71,3 +71,4 @@ def test_bench_bad_options_one_line_exit_2(capsys):
 def test_fracture_event_timing_runs_real_events():
     r = bench_events(1000, n_events=4)
     assert r["elements"] == 810 and r["events"] == 4 and r["splits"] >= 1 and r["median_ms"] > 0
+    assert r["refresh_ms_by_backend"] == {"numpy": r["refresh_ms"]} and r["refresh_ms"] > 0
