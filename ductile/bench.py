@@ -188,9 +188,11 @@ def bench_size(n_elements: int, backends: Sequence[str], repeats: int = 5) -> di
         for case in CASES:
             sims[f"{case}/{b}"] = _simulation(mesh, case, b)
     dt = min(s.dt for s in sims.values())
-    for s in sims.values():  # one step for all; two warm-up steps (numba load, and the first touch of
-        s.user_dt = s.dt = dt  # both workspaces the steps alternate: at 175k the first step into the
-        s.step(2)              # second one took 210 ms against 40-45 ms after)
+    # one step size for all; two warm-up steps each: the numba load, and the first touch of both
+    # workspaces the steps alternate (at 175k the first step into the second took 210 ms, later 40-45)
+    for s in sims.values():
+        s.user_dt = s.dt = dt
+        s.step(2)
     k = _steps_for(m)
     asm = _skfem_assembly(mesh, next(iter(sims.values())).state.x)
     asm()
@@ -244,9 +246,11 @@ def bench_events(n_elements: int, n_events: int = 20, seed: int = 0,
     nearest the centre of the bar (a growing cluster of cracks of the same
     size in elements on both meshes). Process CPU time per event; the
     mesh-dependent refresh a simulation does after a step with events
-    (masses, time-step bound, scatter operator) is timed separately, in wall
-    time (the compiled one runs in parallel), per backend
-    (``refresh_ms_by_backend``; ``refresh_ms`` is the numpy one's).
+    (masses, time-step bound, scatter operator) is timed separately on the
+    stretched bar, in wall time (the compiled one runs in parallel; median
+    of 3), per backend (``refresh_ms_by_backend``; ``refresh_ms`` is the
+    numpy one's; before 2026-12-15 it was one call's process time at rest,
+    on the elastic case).
     """
     from .fracture.fragments import separate_fragments
     from .fracture.model import FractureModel
@@ -255,7 +259,8 @@ def bench_events(n_elements: int, n_events: int = 20, seed: int = 0,
     mesh = bar_mesh(n_elements)
     mat = preset("demo_brittle")
     rng = np.random.default_rng(seed)
-    st = State(mesh, mat.density, x=mesh.points * np.array([1.01, 0.998, 0.998]))
+    stretched = mesh.points * np.array([1.01, 0.998, 0.998])
+    st = State(mesh, mat.density, x=stretched.copy())
     model = FractureModel(st, mat, {})
     interior = np.setdiff1d(np.arange(mesh.n_nodes), mesh.boundary_nodes())
     centre = mesh.points.mean(axis=0)
@@ -271,10 +276,9 @@ def bench_events(n_elements: int, n_events: int = 20, seed: int = 0,
     refresh = {}
     for b in dict.fromkeys(("numpy", *backends)):
         sim = _simulation(mesh, "fracture", b)
+        sim.state.x = stretched  # the bar stretched as above, before any event
         sim._refresh("fracture")  # the first also loads what a refresh calls
-        t0 = time.perf_counter()
-        sim._refresh("fracture")
-        refresh[b] = 1e3 * (time.perf_counter() - t0)
+        refresh[b] = 1e3 * float(np.median([_time(lambda s=sim: s._refresh("fracture"), 1) for _ in range(3)]))
     return {"elements": mesh.n_elements, "events": len(times), "splits": splits,
             "median_ms": 1e3 * float(np.median(times)), "mean_ms": 1e3 * float(np.mean(times)),
             "refresh_ms": refresh["numpy"], "refresh_ms_by_backend": refresh}

@@ -389,8 +389,8 @@ def symmetric_eigh(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 #: ``r`` below ``-1 + _DOUBLE_TOP``: the largest eigenvalue is (nearly) double, where ``acos``
-#: amplifies the rounding of ``r`` to ``u / sqrt(1 + r)`` (half the digits at ``r = -1``).
-_DOUBLE_TOP = 1e-6
+#: amplifies the rounding of ``r`` to about ``u / sqrt(1 + r)`` (half the digits at ``r = -1``).
+_DOUBLE_TOP = 1e-4
 
 
 def largest_eigenvalues(t: np.ndarray) -> np.ndarray:
@@ -401,13 +401,16 @@ def largest_eigenvalues(t: np.ndarray) -> np.ndarray:
     square of ``A - q I`` over six, ``r = det((A - q I) / p) / 2``), is the
     largest root for every ``r`` in ``[-1, 1]``, but near ``r = -1`` (a double
     largest eigenvalue, e.g. a uniaxial compression) ``acos`` turns the
-    rounding of ``r`` into an error of ``u / sqrt(1 + r)``: half the digits at
-    ``r = -1``. Those rows (``1 + r < 1e-6``) and non-finite ones are taken
-    from :func:`numpy.linalg.eigvalsh`; the others are within about ``1e-13
+    rounding of ``r`` into an error of about ``u / sqrt(1 + r)``: half the
+    digits at ``r = -1``. Those rows (``1 + r < 1e-4``) and rows where ``r``
+    is NaN (non-finite input; ``0 / 0`` where ``p^3`` underflows, for a block
+    isotropic to about 1e-100 of its largest entry) are taken from
+    :func:`numpy.linalg.eigvalsh`; the others are within about ``3e-14
     (|q| + p)`` of it. Each block is divided by its largest absolute entry
-    first, so ``p^3`` neither overflows nor underflows. Used where only
-    ``lambda_max`` is needed (the stable-step bounds, docs/method.md §10):
-    about 3.5x faster than :func:`numpy.linalg.eigvalsh` on large stacks.
+    first, so ``p^3`` cannot overflow. Used where only ``lambda_max`` is
+    needed (the stable-step bounds, docs/method.md §10.8): 4.4x faster than
+    :func:`numpy.linalg.eigvalsh` on 100k random blocks, no faster where
+    most blocks have a double largest root (they all go to eigvalsh).
 
     Parameters
     ----------

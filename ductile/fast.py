@@ -663,14 +663,16 @@ class NodeGather:
 
 # ---- the stable-step terms (ductile.integrate.element_step_bounds) -----------------------------
 
-_DOUBLE_TOP = 1e-6  # as ductile.element._DOUBLE_TOP
+_DOUBLE_TOP = el._DOUBLE_TOP  # below -1 + this, r marks a (nearly) double largest root
 _FACES = el._FACES  # (4, 3) local nodes of each face (a constant array in the compiled code)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _largest_eig(a00, a11, a22, a01, a02, a12, A, R, w, V):
     """ductile.element.largest_eigenvalues of one block: the trigonometric root on the block scaled by
-    its largest entry; Jacobi rotations where the largest root is (nearly) double, NaN if not finite."""
+    its largest entry; Jacobi rotations (on the scaled block, so that their squares neither overflow
+    nor underflow) where the largest root is (nearly) double or ``p^3`` underflowed; NaN if not
+    finite. (Inlined: the caller's ``error_model`` applies.)"""
     s = max(abs(a00), abs(a11), abs(a22), abs(a01), abs(a02), abs(a12))
     s = s if s > 0 else 1.0
     b0, b1, b2, b3, b4, b5 = a00 / s, a11 / s, a22 / s, a01 / s, a02 / s, a12 / s
@@ -685,15 +687,17 @@ def _largest_eig(a00, a11, a22, a01, a02, a12, A, R, w, V):
     if not (math.isfinite(a00) and math.isfinite(a11) and math.isfinite(a22) and math.isfinite(a01)
             and math.isfinite(a02) and math.isfinite(a12)):
         return math.nan
-    _jacobi3(a00, a11, a22, a01, a02, a12, w, V, A, R)
-    return w[2]
+    _jacobi3(b0, b1, b2, b3, b4, b5, w, V, A, R)
+    return s * w[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _bounds_block(lo, hi, x, tets, B, eps_p, par, out):
     """Terms of ductile.integrate.element_step_bounds for the elements ``lo .. hi - 1`` into ``out``
     (rows g, stretch, omega2, c, dt, h: h the smallest height 3 |V| / largest face area, current
-    configuration, ductile.element.min_heights). ``par``: lam, mu, phi, psi, rho, viscous, plastic."""
+    configuration, ductile.element.min_heights). ``par``: lam, mu, phi, psi, rho, viscous, plastic.
+    IEEE arithmetic (``error_model="numpy"``): a degenerate element gives inf or NaN terms, as in numpy,
+    which the bound's check then refuses naming it."""
     lam, mu, phi, psi, rho = par[0], par[1], par[2], par[3], par[4]
     viscous, plastic = par[5] != 0.0, par[6] != 0.0
     F, A, R, V, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
@@ -758,7 +762,7 @@ def _min_height(P):
     return 3.0 * vol / big
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def _bounds_kernel(x, tets, B, eps_p, par, out):
     """:func:`_bounds_block` over all blocks in parallel."""
     m = tets.shape[0]
@@ -771,15 +775,26 @@ def element_step_bounds(x: np.ndarray, tets: np.ndarray, B: np.ndarray, material
     """:func:`ductile.integrate.element_step_bounds` on a whole mesh in one compiled pass, with the
     smallest height of every element (``h``, :func:`ductile.element.min_heights`) beside the terms.
 
-    ``x`` the nodal ``(n, 3)`` positions, ``tets`` the connectivity, ``B`` the rest shape gradients.
+    ``x`` the nodal ``(n, 3)`` positions, ``tets`` the ``(m, 4)`` connectivity, ``B`` the ``(m, 4, 3)``
+    rest shape gradients, ``plastic_strain`` ``(m, 3, 3)`` or None. Shapes and node indices are
+    checked first (the compiled pass does not check bounds): ValueError names the mismatch.
     """
+    x = np.ascontiguousarray(x, dtype=float)
+    tets = np.ascontiguousarray(tets, dtype=np.int64)
+    B = np.ascontiguousarray(B, dtype=float)
     m = len(tets)
+    eps_p = np.zeros((1, 3, 3)) if plastic_strain is None else np.ascontiguousarray(plastic_strain, dtype=float)
+    if (x.ndim != 2 or x.shape[1] != 3 or tets.shape != (m, 4) or B.shape != (m, 4, 3)
+            or (plastic_strain is not None and eps_p.shape != (m, 3, 3))):
+        raise ValueError(f"element_step_bounds: x {x.shape}, tets {tets.shape}, B {B.shape}, plastic strain "
+                         f"{None if plastic_strain is None else eps_p.shape}: expected (n, 3), (m, 4), (m, 4, 3), "
+                         f"(m, 3, 3)")
+    if m and (tets.min() < 0 or tets.max() >= len(x)):
+        raise ValueError(f"element_step_bounds: node indices {tets.min()}..{tets.max()} outside the {len(x)} nodes")
     par = np.array([material.lam, material.mu, material.phi, material.psi, material.density,
                     float(bool(viscosity and material.viscous)), float(plastic_strain is not None)])
     out = np.empty((6, m))
-    eps_p = np.zeros((1, 3, 3)) if plastic_strain is None else np.ascontiguousarray(plastic_strain, dtype=float)
-    args = (np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
-            eps_p, par, out)
+    args = (x, tets, B, eps_p, par, out)
     if _parallel(m):
         _bounds_kernel(*args)
     else:
@@ -790,30 +805,26 @@ def element_step_bounds(x: np.ndarray, tets: np.ndarray, B: np.ndarray, material
 def warm_up() -> dict:
     """Compile the kernels or load them from the on-disk cache; seconds and which it was.
 
-    Both the one-thread kernels and, with more than one numba thread, the parallel ones (which a
-    mesh of ``_PARALLEL_MIN`` elements or more takes), so that no step of a run pays for either.
+    Both the one-thread kernels (a one-element mesh) and, with more than one numba thread, the
+    parallel ones (``_PARALLEL_MIN`` separate copies of it, which take them), so that no step of a
+    run pays for either.
     """
-    global _PARALLEL_MIN
     from .element import shape_gradients
     from .material import preset
 
     t0 = time.perf_counter()
+    mat = preset("demo_ductile")
     pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
-    tets = np.array([[0, 1, 2, 3]])
-    B, vol = shape_gradients(pts[None])
-    kept = _PARALLEL_MIN
-    try:
-        for threshold in (kept, 0):  # 0: one element takes the parallel kernels (when threads > 1)
-            _PARALLEL_MIN = threshold
-            es = evaluate_mesh(B, vol, pts * 1.01, np.zeros((4, 3)), tets, preset("demo_ductile"),
-                               np.zeros((1, 3, 3)), split=True)
-            g = NodeGather(tets, 4)
-            g(es.forces)
-            assert es.forces_tensile is not None and es.forces_compressive is not None
-            g.separation_eigenpairs(es.forces_tensile, es.forces_compressive)
-            element_step_bounds(pts * 1.01, tets, B, preset("demo_ductile"), np.zeros((1, 3, 3)))
-    finally:
-        _PARALLEL_MIN = kept
+    for copies in (1, _PARALLEL_MIN):
+        x = np.tile(pts, (copies, 1))
+        tets = np.arange(4 * copies, dtype=np.int64).reshape(copies, 4)
+        B, vol = shape_gradients(x[tets])
+        es = evaluate_mesh(B, vol, x * 1.01, np.zeros_like(x), tets, mat, np.zeros((copies, 3, 3)), split=True)
+        g = NodeGather(tets, len(x))
+        g(es.forces)
+        assert es.forces_tensile is not None and es.forces_compressive is not None
+        g.separation_eigenpairs(es.forces_tensile, es.forces_compressive)
+        element_step_bounds(x * 1.01, tets, B, mat, np.zeros((copies, 3, 3)))
     seconds = time.perf_counter() - t0
     kernels = (_element_kernel, _element_kernel_serial, _gather, _gather_range, _separation_kernel,
                _separation_block, _bounds_kernel, _bounds_block)

@@ -194,8 +194,9 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
         The per-element terms of :func:`element_step_bounds` and ``h``, the
         elements' smallest heights (:func:`ductile.element.min_heights`),
         when the caller computed them
-        (:func:`ductile.fast.element_step_bounds`); then ``x`` is not read
-        and may be None, and ``B`` is needed only without ``vol``.
+        (:func:`ductile.fast.element_step_bounds`); then ``x`` may be None
+        (it is read only for the volumes, when neither ``vol`` nor ``B`` is
+        given).
 
     Returns
     -------
@@ -213,7 +214,10 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
     ------
     ValueError
         A degenerate or non-finite element makes the bound zero or undefined
-        (the element is named).
+        (the element is named); neither ``x`` nor ``terms`` is given;
+        ``terms`` lack a key (``g``, ``stretch``, ``omega2``, ``c``, ``dt``,
+        ``h``); or the volumes cannot be had (``terms`` without ``x``, ``vol``
+        and ``B``).
     """
     if not (0 < safety <= 1):
         raise ValueError(f"safety factor must lie in (0, 1], got {safety}")
@@ -222,9 +226,12 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
             raise ValueError("stable_time_step needs the element positions x or their terms")
         x = np.asarray(x)
         if len(x):
-            with np.errstate(invalid="ignore", divide="ignore"):  # a degenerate element is refused below
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # such an element is refused below
                 terms = dict(element_step_bounds(x, material, B=B, plastic_strain=plastic_strain,
                                                  viscosity=viscosity), h=el.min_heights(x))
+    missing = [] if terms is None else [k for k in ("g", "stretch", "omega2", "c", "dt", "h") if k not in terms]
+    if missing:
+        raise ValueError(f"stable_time_step: terms lack {missing} (element_step_bounds' terms and the heights 'h')")
     if terms is None or len(terms["dt"]) == 0:
         return float(safety * contact_dt), {"element": math.inf, "contact": safety * contact_dt,
                                             "limiting": "contact", "limiting_element": -1, "limiting_node": -1,

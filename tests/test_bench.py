@@ -54,10 +54,10 @@ def test_bench_cli_writes_json_and_figure(tmp_path, capsys):
     assert row["ratios"]["fracture/numpy : skfem"] == pytest.approx(
         row["elements_per_second"]["fracture/numpy"] / row["elements_per_second"]["skfem"])
     assert row["peak_memory_bytes_per_element"]["fracture/numpy"] > 0
-    # every case is also timed on its own (consecutive steps), in the same units
+    # every case is also timed on its own (consecutive steps)
     sus = row["elements_per_second_sustained"]
-    assert set(sus) == set(row["elements_per_second"])
-    assert all(sus[k] == pytest.approx(240 / row["seconds_per_step_sustained"][k]) for k in sus)
+    assert set(sus) == set(row["elements_per_second"]) == set(row["seconds_per_step_sustained"])
+    assert all(np.isfinite(v) and v > 0 for v in sus.values())
     assert res["machine"]["cores"] >= 1 and res["machine"]["numpy"] == np.__version__
     assert "elements/s" in capsys.readouterr().out
 

@@ -125,16 +125,61 @@ def test_numba_block_eigensolver_edge_cases():
 
 
 @pytest.mark.parametrize("name", list(_spectra(np.random.default_rng(0), 2)))
-def test_largest_eigenvalues_match_numpy_eigvalsh(name):
-    """The eigenvalue-only closed form of the stable-step bounds against LAPACK. Expected: a few
-    units of rounding of ``|q| + p`` where ``acos`` is well conditioned; next to the rows it hands
-    to eigvalsh (``1 + r < 1e-6``, a double largest eigenvalue) ``acos`` amplifies the rounding
-    of ``r`` by ``1 / sqrt(1e-6)``: ``1.1e-16 * 1e3 = 1.1e-13``; bound 2e-13 of ``|q| + p``."""
-    A = _spectra(np.random.default_rng(7))[name]
-    ref = np.linalg.eigvalsh(A)[:, -1]
+def _near_double_top(rng, m=4000):
+    """Spectra ``(-2, 1 - d, 1)`` with ``d`` from 1e-5 to 0.3: ``1 + r`` on both sides of the
+    closed form's hand-over to LAPACK (``1e-4``), where ``acos`` is worst conditioned."""
+    Q = np.linalg.qr(rng.standard_normal((m, 3, 3)))[0]
+    d = 10.0 ** rng.uniform(-5, -0.5, m)
+    D = np.stack([-2.0 + 0 * d, 1.0 - d, 1.0 + 0 * d], 1) * rng.uniform(0.5, 2, size=(m, 1))
+    A = np.einsum("eij,ej,ekj->eik", Q, D, Q)
+    return 0.5 * (A + np.swapaxes(A, 1, 2))
+
+
+#: The closed form's error next to its hand-over to LAPACK: ``acos`` amplifies the rounding of
+#: ``r`` by ``1 / sqrt(1 + r) <= 1 / sqrt(1e-4) = 100``, on ``u |q|``-sized terms: about
+#: ``c 1.1e-14`` with ``c`` a few (2.6 measured at the 1e-6 threshold this replaced); bound
+#: ``5e-14 (|q| + p)``.
+LAMBDA_MAX_TOL = 5e-14
+
+
+def _qp(A):
     q = np.trace(A, axis1=1, axis2=2) / 3
-    p = np.sqrt(((A - q[:, None, None] * np.eye(3)) ** 2).sum(axis=(1, 2)) / 6)
-    assert (np.abs(el.largest_eigenvalues(A) - ref) <= 2e-13 * (np.abs(q) + p) + 1e-300).all()
+    return np.abs(q) + np.sqrt(((A - q[:, None, None] * np.eye(3)) ** 2).sum(axis=(1, 2)) / 6)
+
+
+@pytest.mark.parametrize("name", list(_spectra(np.random.default_rng(0), 2)) + ["near_double_top"])
+def test_largest_eigenvalues_match_numpy_eigvalsh(name):
+    """The eigenvalue-only closed form of the stable-step bounds against LAPACK (bound above)."""
+    rng = np.random.default_rng(7)
+    A = _near_double_top(rng) if name == "near_double_top" else _spectra(rng)[name]
+    ref = np.linalg.eigvalsh(A)[:, -1]
+    assert (np.abs(el.largest_eigenvalues(A) - ref) <= LAMBDA_MAX_TOL * _qp(A) + 1e-300).all()
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1.0, 1e200])
+def test_numba_largest_eigenvalue_matches_numpy_eigvalsh(scale):
+    """The compiled per-block version (the closed form, Jacobi rotations on the scaled block where
+    numpy takes LAPACK) on every spectrum above, scaled by 1e-200, 1 and 1e200 (the rotations'
+    squares would under- or overflow on the unscaled block). Expected: the same bound."""
+    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    from numba import njit
+
+    @njit
+    def run(a):
+        out = np.empty(len(a))
+        A, R, V, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+        for j in range(len(a)):
+            out[j] = fast._largest_eig(a[j, 0, 0], a[j, 1, 1], a[j, 2, 2], a[j, 0, 1], a[j, 0, 2], a[j, 1, 2],
+                                       A, R, w, V)
+        return out
+
+    rng = np.random.default_rng(8)
+    for A in [*_spectra(rng, 500).values(), _near_double_top(rng, 500)]:
+        ref = np.linalg.eigvalsh(A)[:, -1]
+        assert (np.abs(run(A * scale) / scale - ref) <= LAMBDA_MAX_TOL * _qp(A) + 1e-300).all()
+    edge = np.array([np.zeros((3, 3)), np.diag([np.nan, 1, 1]), np.diag([np.inf, 1, 1]), np.diag([-5.0, 0, 0])])
+    got = run(edge * scale)
+    assert got[0] == 0.0 and np.isnan(got[1:3]).all() and abs(got[3]) <= 1e-15 * 5 * scale
 
 
 def test_largest_eigenvalues_edge_cases():
@@ -376,18 +421,23 @@ def test_numba_warm_up_loads_every_kernel_a_run_takes():
         assert runs[1]["source"] == "on-disk cache" and runs[1]["threads"] == int(threads)
 
 
-@pytest.mark.parametrize("plastic,viscous", [(True, True), (False, False)])
-def test_numba_step_bounds_agree_with_numpy(monkeypatch, plastic, viscous):
+@pytest.mark.parametrize("plastic,viscous,compressed", [(True, True, False), (False, False, False),
+                                                        (False, True, True)])
+def test_numba_step_bounds_agree_with_numpy(monkeypatch, plastic, viscous, compressed):
     """The compiled stable-step terms against ductile.integrate.element_step_bounds and
-    ductile.element.min_heights on a deformed committed mesh, one thread and parallel, and the
-    bound they give. Expected: 1e-12 of each field's scale (the same formulas in another
-    summation order; the closed-form eigenvalues are within 2e-13 of LAPACK either way); the
-    same limiting node and element."""
+    ductile.element.min_heights on a deformed committed mesh (or the same mesh compressed to 0.9
+    along x, where ``F^T F`` and ``S`` have a double largest eigenvalue in every element, so that
+    both paths take their fallbacks), one thread and parallel, and the bound they give.
+    Expected: 1e-12 of each field's scale (the same formulas in another summation order; the
+    eigenvalues are within 5e-14 of LAPACK on either path); the same limiting node and element
+    (the deformed mesh only: the compressed one's nodes tie)."""
     fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
     from ductile.integrate import element_step_bounds, stable_time_step
     from ductile.material import preset
 
     m, x, _, eps_p = _deformed("bar.msh", 5)
+    if compressed:
+        x = m.points * np.array([0.9, 1.0, 1.0])
     mat = preset("demo_ductile")
     B, vol = el.shape_gradients(m.points[m.tets])
     ep = eps_p if plastic else None
@@ -401,26 +451,47 @@ def test_numba_step_bounds_agree_with_numpy(monkeypatch, plastic, viscous):
         a = stable_time_step(x[m.tets], mat, B=B, tets=m.tets, vol=vol, plastic_strain=ep, viscosity=viscous)
         b = stable_time_step(None, mat, B=B, tets=m.tets, vol=vol, terms=got)
         assert b[0] == pytest.approx(a[0], rel=RTOL) and b[1]["h_min"] == pytest.approx(a[1]["h_min"], rel=RTOL)
-        assert (b[1]["limiting_node"], b[1]["limiting_element"]) == (a[1]["limiting_node"], a[1]["limiting_element"])
+        if not compressed:
+            assert ((b[1]["limiting_node"], b[1]["limiting_element"])
+                    == (a[1]["limiting_node"], a[1]["limiting_element"]))
 
 
-def test_numba_step_bounds_name_the_bad_element_as_numpy_does():
-    """A NaN node makes its elements' terms NaN, and the bound's refusal names the same (first)
-    element on both paths. Expected: identical messages."""
+@pytest.mark.parametrize("fault", ["nan_node", "collapsed", "collinear"])
+def test_numba_step_bounds_name_the_bad_element_as_numpy_does(fault):
+    """A NaN node, an element collapsed to a point or to a line: IEEE arithmetic on both paths
+    (inf or NaN terms, no ZeroDivisionError from the compiled pass) and the same outcome: the
+    same refusal naming the same (first) element (NaN), or the same bound (a collapsed element
+    has F = 0, so no stiffness: its own limit is inf and the others decide), and the same
+    heights (0 or NaN). Expected: identical messages; bounds to 1e-12."""
     fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
     from ductile.integrate import stable_time_step
     from ductile.material import preset
 
     m, x, _, _ = _deformed("bar.msh", 6)
-    x[m.tets[7, 2]] = np.nan
+    nodes = m.tets[7]
+    if fault == "nan_node":
+        x[nodes[2]] = np.nan
+    elif fault == "collapsed":
+        x[nodes] = x[nodes[0]]
+    else:
+        x[nodes] = x[nodes[0]] + np.outer([0.0, 1.0, 2.0, 3.0], [1e-3, 2e-3, 0.0])
     B, vol = el.shape_gradients(m.points[m.tets])
     mat = preset("demo_ductile")
-    msgs = []
+    out = []
     for terms in (None, fast.element_step_bounds(x, m.tets, B, mat)):
-        with pytest.raises(ValueError) as info:
-            stable_time_step(None if terms else x[m.tets], mat, B=B, tets=m.tets, vol=vol, terms=terms)
-        msgs.append(str(info.value))
-    assert msgs[0] == msgs[1] and "element" in msgs[0]
+        try:
+            out.append(stable_time_step(None if terms else x[m.tets], mat, B=B, tets=m.tets, vol=vol, terms=terms))
+        except ValueError as e:
+            out.append(str(e))
+    if fault == "nan_node":
+        assert out[0] == out[1] and "element" in out[0]
+    else:
+        (a, ia), (b, ib) = out
+        assert b == pytest.approx(a, rel=RTOL) and ib["limiting_node"] == ia["limiting_node"]
+        with np.errstate(invalid="ignore"):  # 0 / 0: no volume, no face area
+            h_np = el.min_heights(x[m.tets])[7]
+        h_nb = fast.element_step_bounds(x, m.tets, B, mat)["h"][7]
+        assert (h_np == h_nb == 0.0) or (np.isnan(h_np) and np.isnan(h_nb))
 
 
 def test_numba_elastic_only_and_nonfinite():
