@@ -700,8 +700,8 @@ def _bounds_block(lo, hi, x, tets, B, eps_p, par, out):
     which the bound's check then refuses naming it."""
     lam, mu, phi, psi, rho = par[0], par[1], par[2], par[3], par[4]
     viscous, plastic = par[5] != 0.0, par[6] != 0.0
-    F, A, R, V, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
-    P = np.empty((4, 3))
+    F, C, A, R, V = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    w, P = np.empty(3), np.empty((4, 3))
     for e in range(lo, hi):
         _gradient(x, tets, B, e, F)
         g00 = g11 = g22 = g01 = g02 = g12 = 0.0
@@ -714,14 +714,9 @@ def _bounds_block(lo, hi, x, tets, B, eps_p, par, out):
             g02 += bx * bz
             g12 += by * bz
         g = _largest_eig(g00, g11, g22, g01, g02, g12, A, R, w, V)
-        C00 = F[0, 0] * F[0, 0] + F[1, 0] * F[1, 0] + F[2, 0] * F[2, 0]
-        C11 = F[0, 1] * F[0, 1] + F[1, 1] * F[1, 1] + F[2, 1] * F[2, 1]
-        C22 = F[0, 2] * F[0, 2] + F[1, 2] * F[1, 2] + F[2, 2] * F[2, 2]
-        C01 = F[0, 0] * F[0, 1] + F[1, 0] * F[1, 1] + F[2, 0] * F[2, 1]
-        C02 = F[0, 0] * F[0, 2] + F[1, 0] * F[1, 2] + F[2, 0] * F[2, 2]
-        C12 = F[0, 1] * F[0, 2] + F[1, 1] * F[1, 2] + F[2, 1] * F[2, 2]
-        stretch = _largest_eig(C00, C11, C22, C01, C02, C12, A, R, w, V)
-        e00, e11, e22, e01, e02, e12 = C00 - 1.0, C11 - 1.0, C22 - 1.0, C01, C02, C12
+        _ata(F, F, C)
+        stretch = _largest_eig(C[0, 0], C[1, 1], C[2, 2], C[0, 1], C[0, 2], C[1, 2], A, R, w, V)
+        e00, e11, e22, e01, e02, e12 = C[0, 0] - 1.0, C[1, 1] - 1.0, C[2, 2] - 1.0, C[0, 1], C[0, 2], C[1, 2]
         if plastic:
             e00 -= eps_p[e, 0, 0]
             e11 -= eps_p[e, 1, 1]
