@@ -12,7 +12,14 @@ Kinematic conditions (applied by the integrator on chosen components):
 
 * :class:`Fixed` - velocity zero;
 * :class:`PrescribedVelocity` - constant or linearly ramped velocity;
-* :class:`PrescribedDisplacement` - position ``X + u(t)``, velocity ``u'(t)``.
+* :class:`PrescribedDisplacement` - position ``X + u(t)``, velocity ``u'(t)``;
+* :class:`PrescribedRotation` - rigid rotation ``p + R(theta(t)) (X - p)``
+  about an axis through a point (exact: no strain in a set that rotates
+  alone).
+
+Position-driven conditions (``drives_position = True``) give every node of
+their set its own displacement and velocity (:meth:`node_displacement`,
+:meth:`node_velocity`); velocity-driven ones give the set one velocity.
 
 Initial conditions: :class:`InitialVelocity` (uniform or sine profile, or a
 function of rest position).
@@ -29,6 +36,7 @@ Forces (dead loads, evaluated at the start of a step):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -39,7 +47,7 @@ from .mesh import boundary_faces
 
 __all__ = [
     "Group", "Box", "PlaneSide", "Selection", "select",
-    "Condition", "Fixed", "PrescribedVelocity", "PrescribedDisplacement", "InitialVelocity",
+    "Condition", "Fixed", "PrescribedVelocity", "PrescribedDisplacement", "PrescribedRotation", "InitialVelocity",
     "Traction", "BodyForce", "Gravity", "components_mask", "boundary_node_areas",
 ]
 
@@ -171,6 +179,7 @@ class Fixed(Condition):
     until: float = float("inf")
 
     kinematic = True
+    drives_position = False
 
     def velocity(self, t: float) -> np.ndarray:
         """Prescribed velocity at time ``t`` (zero)."""
@@ -196,6 +205,7 @@ class PrescribedVelocity(Condition):
     until: float = float("inf")
 
     kinematic = True
+    drives_position = False
 
     def __post_init__(self) -> None:
         self._value = _vec(self.value, "velocity value")
@@ -235,6 +245,7 @@ class PrescribedDisplacement(Condition):
     until: float = float("inf")
 
     kinematic = True
+    drives_position = True
 
     def __post_init__(self) -> None:
         self._value = _vec(self.value, "displacement value")
@@ -266,6 +277,110 @@ class PrescribedDisplacement(Condition):
         if self.ramp_time > 0:
             return self._value / self.ramp_time if t < self.ramp_time else np.zeros(3)
         return np.zeros(3)
+
+    def node_displacement(self, X: np.ndarray, t: float) -> np.ndarray:
+        """Displacement ``(n, 3)`` of nodes with rest positions ``X`` at time ``t`` (the same for all)."""
+        return np.broadcast_to(self.displacement(t), X.shape)
+
+    def node_velocity(self, X: np.ndarray, t: float) -> np.ndarray:
+        """Velocity ``(n, 3)`` of nodes with rest positions ``X`` at time ``t`` (the same for all)."""
+        return np.broadcast_to(self.velocity(t), X.shape)
+
+
+def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation by ``angle`` [rad] about the unit vector ``axis`` (Rodrigues' formula).
+
+    ``R = I + sin(angle) K + (1 - cos(angle)) K^2`` with ``K`` the cross-product
+    matrix of ``axis``; right-handed (a positive angle about ``z`` turns ``x``
+    towards ``y``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(rotation_matrix(np.array([0.0, 0.0, 1.0]), np.pi / 2) @ [1.0, 0.0, 0.0], 12)
+    array([0., 1., 0.])
+    """
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
+@dataclass
+class PrescribedRotation(Condition):
+    """Rigid rotation of the set about ``axis`` through ``point``: ``x = p + R(theta(t)) (X - p)``.
+
+    The angle ``theta(t)`` [rad] is one of
+
+    * ``angular_velocity`` [rad/s], reached linearly over ``ramp_time``:
+      ``theta = w t^2 / (2 T)`` for ``t < T``, then ``w (t - T/2)``;
+    * ``angle`` [rad], reached linearly over ``ramp_time`` and then held
+      (at once without a ramp);
+    * ``function(t) -> theta`` (Python API), with ``derivative(t)`` or else a
+      central difference for the angular velocity.
+
+    The node velocity is ``theta'(t) a x (x - p)``. The rotation prescribes all
+    three components of its nodes (no ``components``); positive angles are
+    right-handed about ``axis`` (normalised here).
+    """
+
+    axis: Sequence[float] = (0.0, 0.0, 1.0)
+    point: Sequence[float] = (0.0, 0.0, 0.0)
+    angular_velocity: float | None = None
+    angle: float | None = None
+    ramp_time: float = 0.0
+    function: Callable[[float], float] | None = None
+    derivative: Callable[[float], float] | None = None
+    until: float = float("inf")
+
+    kinematic = True
+    drives_position = True
+
+    def __post_init__(self) -> None:
+        a = _vec(self.axis, "rotation axis")
+        if not np.linalg.norm(a) > 0:
+            raise ValueError("rotation axis must be non-zero")
+        self._axis = a / np.linalg.norm(a)
+        self._point = _vec(self.point, "rotation point")
+        given = [k for k in ("angular_velocity", "angle", "function") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(f"give exactly one of angular_velocity, angle, function (got {given or 'none'})")
+        for k in ("angular_velocity", "angle"):
+            if getattr(self, k) is not None and not math.isfinite(getattr(self, k)):
+                raise ValueError(f"{k} must be finite, got {getattr(self, k)!r}")
+        if not (self.ramp_time >= 0 and math.isfinite(self.ramp_time)):
+            raise ValueError(f"ramp_time must be finite and >= 0, got {self.ramp_time!r}")
+
+    def theta(self, t: float) -> float:
+        """Rotation angle [rad] at time ``t``."""
+        T, t = self.ramp_time, max(t, 0.0)
+        if self.function is not None:
+            return float(self.function(t))
+        if self.angle is not None:
+            return self.angle * (min(t / T, 1.0) if T > 0 else 1.0)
+        w = float(self.angular_velocity)  # type: ignore[arg-type]
+        return w * t * t / (2 * T) if t < T else w * (t - T / 2)
+
+    def rate(self, t: float) -> float:
+        """Angular velocity ``theta'(t)`` [rad/s]."""
+        T, t = self.ramp_time, max(t, 0.0)
+        if self.function is not None:
+            if self.derivative is not None:
+                return float(self.derivative(t))
+            h = 1e-7 * max(1.0, abs(t))
+            return (float(self.function(t + h)) - float(self.function(t - h))) / (2 * h)
+        if self.angle is not None:
+            return self.angle / T if 0 < t < T else 0.0
+        w = float(self.angular_velocity)  # type: ignore[arg-type]
+        return w * t / T if t < T else w
+
+    def node_displacement(self, X: np.ndarray, t: float) -> np.ndarray:
+        """Displacement ``p + R (X - p) - X`` ``(n, 3)`` of nodes with rest positions ``X``."""
+        r = X - self._point
+        return r @ rotation_matrix(self._axis, self.theta(t)).T - r
+
+    def node_velocity(self, X: np.ndarray, t: float) -> np.ndarray:
+        """Velocity ``theta' a x (x - p)`` ``(n, 3)`` of nodes with rest positions ``X``."""
+        r = (X - self._point) @ rotation_matrix(self._axis, self.theta(t)).T
+        return self.rate(t) * np.cross(self._axis, r)
 
 
 @dataclass

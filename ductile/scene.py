@@ -238,11 +238,13 @@ _BC_KEYS = {
     "fixed": {"components", "until"},
     "velocity": {"value", "ramp_time", "components", "until"},
     "displacement": {"value", "ramp_time", "frequency", "components", "until"},
+    "rotation": {"axis", "point", "angular_velocity", "angle", "ramp_time", "until"},
     "initial_velocity": {"value", "sine"},
     "traction": {"value", "ramp_time"},
 }
 _BC = {"name": _str, "type": _choice(*_BC_KEYS), "nodes": _nodes, "components": _components, "value": _vec3,
-       "ramp_time": _nonneg, "frequency": _nonneg, "sine": _SINE, "until": _nonneg}
+       "ramp_time": _nonneg, "frequency": _nonneg, "sine": _SINE, "until": _nonneg,
+       "axis": _vec3, "point": _vec3, "angular_velocity": _num, "angle": _num}
 
 
 def _bc(ctx, path, v):
@@ -254,6 +256,11 @@ def _bc(ctx, path, v):
                                         f"(allowed: {', '.join(sorted(allowed))})")
     if out["type"] in ("velocity", "displacement", "traction") and "value" not in out:
         raise ctx.fail(path, f"type {out['type']!r} needs 'value'")
+    if out["type"] == "rotation":
+        if "axis" not in out:
+            raise ctx.fail(path, "type 'rotation' needs 'axis'")
+        if ("angular_velocity" in out) == ("angle" in out):
+            raise ctx.fail(path, "type 'rotation' needs exactly one of 'angular_velocity' [rad/s] and 'angle' [rad]")
     return out
 
 
@@ -562,6 +569,11 @@ def build_simulation(scene: Scene | str | os.PathLike, mesh=None, **overrides: A
                                                           frequency=b.get("frequency", 0.0),
                                                           components=b.get("components"),
                                                           until=b.get("until", math.inf)))
+            elif kind == "rotation":
+                conds.append(loads.PrescribedRotation(sel, name, axis=b["axis"], point=b.get("point", [0.0, 0.0, 0.0]),
+                                                      angular_velocity=b.get("angular_velocity"),
+                                                      angle=b.get("angle"), ramp_time=b.get("ramp_time", 0.0),
+                                                      until=b.get("until", math.inf)))
             elif kind == "initial_velocity":
                 conds.append(loads.InitialVelocity(sel, name, value=b.get("value", [0.0, 0.0, 0.0]),
                                                    sine=b.get("sine")))

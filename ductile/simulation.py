@@ -53,8 +53,7 @@ from .energy import ENERGY_TERMS, EnergyLedger
 from .checkpoint import RunPlan
 from .integrate import STEPPERS, inversion_cause, stable_time_step
 from .integrate import Forces as _Forces
-from .loads import (BodyForce, Condition, Fixed, Gravity, InitialVelocity, PrescribedDisplacement,
-                    Traction)
+from .loads import BodyForce, Condition, Fixed, Gravity, InitialVelocity, Traction
 from .material import Material
 from .mesh import TetMesh, boundary_faces
 from .backends import check_backend, default_backend
@@ -416,7 +415,7 @@ class Simulation:
     # ---- stepping -----------------------------------------------------------------------
     def _apply_velocity_constraints(self, v: np.ndarray, t_vel: float) -> None:
         for c in self._step_kinematic:
-            if isinstance(c, PrescribedDisplacement):
+            if c.drives_position:  # type: ignore[attr-defined]
                 continue
             idx, comp = c.nodes(self.state), np.flatnonzero(_comp(c))
             v[np.ix_(idx, comp)] = c.velocity(t_vel)[comp]  # type: ignore[attr-defined]
@@ -425,19 +424,20 @@ class Simulation:
                                         t_new: float, dt: float) -> None:
         X = self.state.rest
         for c in self._step_kinematic:
-            if not isinstance(c, PrescribedDisplacement):
+            if not c.drives_position:  # type: ignore[attr-defined]
                 continue
             idx, comp = c.nodes(self.state), np.flatnonzero(_comp(c))
-            target = X[np.ix_(idx, comp)] + c.displacement(t_new)[comp]
+            target = X[np.ix_(idx, comp)] + c.node_displacement(X[idx], t_new)[:, comp]  # type: ignore[attr-defined]
             x_new[np.ix_(idx, comp)] = target
             v[np.ix_(idx, comp)] = (target - x_old[np.ix_(idx, comp)]) / dt
 
     def _apply_displacement_velocities(self, v: np.ndarray, t: float) -> None:
-        """Set the velocity of displacement-driven components to the prescribed rate at ``t``."""
+        """Set the velocity of position-driven components to the prescribed rate at ``t``."""
+        X = self.state.rest
         for c in self._step_kinematic:
-            if isinstance(c, PrescribedDisplacement):
+            if c.drives_position:  # type: ignore[attr-defined]
                 idx, comp = c.nodes(self.state), np.flatnonzero(_comp(c))
-                v[np.ix_(idx, comp)] = c.velocity(t)[comp]
+                v[np.ix_(idx, comp)] = c.node_velocity(X[idx], t)[:, comp]  # type: ignore[attr-defined]
 
     @property
     def _acc(self) -> dict:
