@@ -374,6 +374,18 @@ class FractureParams(_Params):
                                      none="no limit (leave out)")
     check_topology: bool = param(False, "compare the incremental topology with a fresh rebuild after every "
                                  "event (slow; on in tests)", kind="bool")
+    # a material-like length: the criterion averages the stress over the material within it, so
+    # the onset in a stress gradient does not follow the scatter of single linear elements
+    averaging_radius: float = param(0.0, 'criterion `"stress"` only: the stress a node\'s criterion sees is the '
+                                    'volume-weighted average of the elements\' tensile Cauchy stress over the '
+                                    'elements within this rest distance that are connected to the node through '
+                                    'uncracked material (docs/method.md §16.4); 0 = the local criterion, unchanged',
+                                    unit="m", lo=0.0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.averaging_radius > 0 and self.criterion != "stress":
+            raise ParamError(self.OWNER, "averaging_radius", f"needs criterion = 'stress' (got {self.criterion!r})")
 
 
 @dataclass(frozen=True)

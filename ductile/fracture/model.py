@@ -43,6 +43,7 @@ from ..material import Material
 from ..mesh import boundary_faces
 from ..physics import ElementState, check_finite
 from ..params import FractureParams
+from .averaging import averaged_stress, averaging_operator, update_rows
 from .remesh import Event, split_node
 from ..state import State
 from .fragments import fragments, separate_fragments
@@ -150,6 +151,10 @@ class FractureModel:
         self.max_elements = p.max_elements
         self.check_topology = p.check_topology
         self.criterion = p.criterion
+        self.averaging_radius = p.averaging_radius
+        self._averaging: tuple[tuple[int, int, int], Any] | None = None  # (mesh key, operator)
+        #: rows of the averaging operator computed so far (full builds and local updates): its cost
+        self.averaging_rows = 0
         self.last_a_proj: np.ndarray | None = None
         self.material = material
         self.topology = Topology(state.tets, state.n_nodes)
@@ -208,6 +213,38 @@ class FractureModel:
         self.last_normals = vecs
         return vals, vecs
 
+    def detect_averaged(self, state: State, es: ElementState) -> tuple[np.ndarray, np.ndarray]:
+        """Largest eigenpair of the nonlocal stress of every node (``averaging_radius > 0``).
+
+        The average of :func:`ductile.fracture.averaging.averaged_stress` over
+        the node's connected material within the radius (docs/method.md
+        §16.4). The eigenvalue [Pa] is compared with ``fracture_stress`` and
+        kept in ``last_separation`` (in place of the separation eigenvalue);
+        the eigenvector is the crack normal.
+        """
+        vals, vecs = el.largest_eigenpairs(averaged_stress(self.averaging(state), es.F, es.stress))
+        check_finite("averaged stress eigenvalue", vals, index_name="node")
+        self.last_separation = vals
+        self.last_normals = vecs
+        return vals, vecs
+
+    def averaging(self, state: State) -> Any:
+        """The averaging operator of the current mesh (built when missing or stale: another mesh, new events)."""
+        key = (state.n_nodes, state.n_elements, len(self.events))
+        if self._averaging is None or self._averaging[0] != key:
+            self._averaging = (key, averaging_operator(state.rest, state.tets, state.vol, self.averaging_radius))
+            self.averaging_rows += state.n_nodes
+        return self._averaging[1]
+
+    def _update_averaging(self, state: State, key: tuple[int, int, int], changed: set[int]) -> None:
+        """After this step's events: recompute only the operator rows near ``changed`` nodes."""
+        if self._averaging is None or self._averaging[0] != key:
+            return  # no operator of the mesh before the events: the next detection builds one
+        W, k = update_rows(self._averaging[1], state.rest, state.tets, state.vol, self.averaging_radius,
+                           np.fromiter(changed, dtype=np.int64, count=len(changed)))
+        self._averaging = ((state.n_nodes, state.n_elements, len(self.events)), W)
+        self.averaging_rows += k
+
     def thresholds(self, state: State, normals: np.ndarray) -> float | np.ndarray:
         """The fracture threshold per node [N] for the largest separation eigenvalue.
 
@@ -265,14 +302,19 @@ class FractureModel:
         current state (before any remeshing of this step); ``scatter_op`` as
         in :meth:`detect`.
         """
-        vals, vecs = self.detect(state, es, scatter_op)
-        tau = self.thresholds(state, vecs)
+        if self.averaging_radius > 0:
+            vals, vecs = self.detect_averaged(state, es)
+            tau: float | np.ndarray = self.material.fracture_stress
+            mesh_key = (state.n_nodes, state.n_elements, len(self.events))
+        else:
+            vals, vecs = self.detect(state, es, scatter_op)
+            tau = self.thresholds(state, vecs)
         failing = np.flatnonzero(vals > tau)
         out: list[dict[str, Any]] = []
         if failing.size == 0:
             return out
         # the stress criterion processes the most overstressed node first (measure = vals / (c A_proj))
-        key = vals[failing] if self.criterion == "force" else vals[failing] / np.asarray(tau)[failing]
+        key = vals[failing] if self.criterion == "force" else vals[failing] / np.broadcast_to(tau, vals.shape)[failing]
         order = event_order(failing, key)
         touched: set[int] = set()
         candidates: set[int] = set()
@@ -308,7 +350,10 @@ class FractureModel:
                       "reason": f"{len(sep)} nodes joined pieces that share no face; replicated once per piece"}
                 self._log(fd)
                 out.append(fd)
+                touched.update(int(u) for v, cs in sep for u in (v, *cs))
             self._pad_fields(state)
+        if self.averaging_radius > 0:
+            self._update_averaging(state, mesh_key, touched)
         return out
 
     def _cap_entry(self, cap: str, step: int, t: float, waiting: list[int], touched: set[int]) -> dict[str, Any]:
