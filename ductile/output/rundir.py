@@ -202,7 +202,7 @@ class RunDirectory:
 
     # ---- final outputs ---------------------------------------------------------------------
     def _picture(self, sim, name: str) -> None:
-        from ..output.render import render_surface
+        from ..output.render import render_surface, stress_noise_floor
 
         es = sim.evaluate(plastic_update=False, split=False)
         vm = _von_mises(el.cauchy_stress(es.F, es.stress))
@@ -219,7 +219,8 @@ class RunDirectory:
         title = f"{sim.name}  t = {s.t:.4g} s" + (f"  ({int(frag.max()) + 1} fragments)" if frag is not None else "")
         self.owner.put(name, lambda p: render_surface(
             s.x, s.tets, p, scalar=vm, scalar_label="von Mises (Cauchy) stress [Pa]", title=title,
-            bounds=None if lo is None else (lo, hi), spheres=spheres, planes=planes, fragments=frag))  # type: ignore[arg-type]
+            bounds=None if lo is None else (lo, hi), spheres=spheres, planes=planes, fragments=frag,  # type: ignore[arg-type]
+            noise_floor=stress_noise_floor(sim.material.lam, sim.material.mu)))
 
     def _fracture(self, sim) -> dict | None:
         """Fracture outputs (event log, fragments, fragment-count plot, fragment picture)."""

@@ -3,6 +3,9 @@
 With both axes logarithmic, each group (one per ``hue`` value, or all
 points) gets a least-squares line in log-log and its slope in the legend:
 the convergence rate of an error against an element size, for example.
+Each axis is labelled with its column and the column's SI unit
+(:func:`column_unit`): ``mesh.box.h [m]``, ``energies.final.kinetic [J]``,
+``steps [-]``.
 """
 
 from __future__ import annotations
@@ -14,7 +17,21 @@ import numpy as np
 
 from .table import columns, read_table
 
-__all__ = ["fit_slope", "plot_table"]
+__all__ = ["column_unit", "fit_slope", "plot_table"]
+
+# Units of the keys that are not fields of the parameter dataclasses
+# (ductile.params carries the units of [physics], [time], [output],
+# [fracture] and the contact law): the mesh and material keys of a scene
+# (docs/scenes.md), the summary.json keys and the derived results.
+_MESH_UNITS = {"size": "m", "h": "m", "origin": "m", "radius": "m", "length": "m", "center": "m"}
+_MATERIAL_UNITS = {"lambda": "Pa", "mu": "Pa", "young": "Pa", "poisson": "-", "phi": "Pa s", "psi": "Pa s",
+                   "density": "kg/m^3", "toughness": "N", "fracture_stress": "Pa", "elastic_limit": "-",
+                   "plastic_limit": "-"}
+_RESULT_UNITS = {"energies": "J", "energy_balance": "J", "wall_time": "s", "case_wall_time": "s", "dt": "s",
+                 "simulated_time": "s", "first_fracture_time": "s", "crack_area": "m^2", "steps": "-",
+                 "fragments": "-", "case": "-", "elements": "-", "nodes": "-", "events": "-", "splits": "-",
+                 "area": "m^2", "min_quality": "-", "min_volume_ratio": "-", "kinetic_energy_change": "J",
+                 "t": "s", "exit_status": "-"}
 
 
 def fit_slope(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
@@ -22,6 +39,46 @@ def fit_slope(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     A = np.vstack([np.log(x), np.ones(len(x))]).T
     (k, c), *_ = np.linalg.lstsq(A, np.log(y), rcond=None)
     return float(k), float(c)
+
+
+def column_unit(column: str) -> str | None:
+    """The SI unit of a sweep table column, ``"-"`` for a count or ratio, None when unknown.
+
+    Parameters
+    ----------
+    column : str
+        An override key (``mesh.box.h``, ``material.young``, ``time.dt``,
+        ``obstacle[0].stiffness``), a ``collect`` path of ``summary.json``
+        (``energies.final.kinetic``, ``fracture.crack.area``) or a derived
+        result (``wall_time``).
+
+    Examples
+    --------
+    >>> column_unit("mesh.box.h"), column_unit("energies.final.kinetic"), column_unit("time.duration")
+    ('m', 'J', 's')
+    """
+    from ..params import TABLES, spec_of
+
+    parts = [p.split("[")[0] for p in column.split(".")]
+    head, leaf = parts[0], parts[-1]
+    try:
+        if head in TABLES and len(parts) == 2:  # [obstacle] is the contact law's table
+            return spec_of(TABLES[head], leaf).unit or "-"
+    except KeyError:
+        pass
+    if head == "mesh":
+        return _MESH_UNITS.get(leaf)
+    if head == "material":
+        return _MATERIAL_UNITS.get(leaf)
+    if head in _RESULT_UNITS:
+        return _RESULT_UNITS[head]
+    return _RESULT_UNITS.get(leaf)
+
+
+def axis_label(column: str) -> str:
+    """``column [unit]`` (``column [unit unknown]`` when :func:`column_unit` does not know it)."""
+    unit = column_unit(column)
+    return f"{column} [{unit if unit is not None else 'unit unknown'}]"
 
 
 def _number(v) -> float | None:
@@ -96,8 +153,8 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
         ax.plot(px, py, "o" if logx and logy else "o-", color=color, label=lab)
     ax.set_xscale("log" if logx else "linear")
     ax.set_yscale("log" if logy else "linear")
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(axis_label(x))
+    ax.set_ylabel(axis_label(y))
     ax.set_title(f"{Path(sweep_dir).resolve().name}: {y} vs {x}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
