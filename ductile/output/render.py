@@ -108,6 +108,7 @@ def stress_noise_floor(lam: float, mu: float) -> float:
 
     Examples
     --------
+    >>> from ductile.output.render import stress_noise_floor
     >>> stress_noise_floor(0.0, 5e8)
     1.0
     """
@@ -303,11 +304,11 @@ def _obstacles(ax, x: np.ndarray, spheres: Sequence[tuple], planes: Sequence[tup
         c = c - ((c - np.asarray(p0, float)) @ nv) * nv
         r = 0.7 * float((x.max(axis=0) - x.min(axis=0)).max())
         quad = [c + r * (a * t1 + b * t2) for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        ax.add_collection3d(Poly3DCollection([quad], facecolors=(0.5, 0.5, 0.5, 0.25), edgecolors="0.5"))
+        ax.add_collection3d(Poly3DCollection([quad], facecolors=(0.5, 0.5, 0.5, 0.25), edgecolors="0.5", zorder=0))
     for c, r in spheres:
         u, v = np.mgrid[0:2 * np.pi:24j, 0:np.pi:12j]
         ax.plot_wireframe(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v),
-                          c[2] + r * np.cos(v), color="0.4", linewidth=0.4)
+                          c[2] + r * np.cos(v), color="0.4", linewidth=0.4, zorder=3)
 
 
 def _scalar_colors(s: np.ndarray, noise_floor: float):
@@ -328,7 +329,10 @@ def _fragment_legend(fig, colors: np.ndarray, order: np.ndarray, share: np.ndarr
     from matplotlib.patches import Patch
 
     shown = order[:min(len(order), len(PALETTE), 8)]
-    handles = [Patch(facecolor=colors[f], edgecolor="0.3", label=f"fragment {int(f)}: {share[f]:.0%}")
+    def pct(v: float) -> str:
+        return f"{v:.0%}" if v >= 0.005 else "< 1%"
+
+    handles = [Patch(facecolor=colors[f], edgecolor="0.3", label=f"fragment {int(f)}: {pct(share[f])}")
                for f in shown]
     if len(order) > len(shown):
         handles.append(Patch(facecolor="none", edgecolor="none", label=f"+ {len(order) - len(shown)} smaller"))
@@ -388,7 +392,10 @@ def render_surface(x: np.ndarray, tets: np.ndarray, path: str | os.PathLike, sca
     light = np.array([0.4, -0.5, 0.77])
     shade = 0.35 + 0.65 * np.abs(nrm @ (light / np.linalg.norm(light)))
     fig = plt.figure(figsize=(8, 6), dpi=130)
-    ax = fig.add_subplot(projection="3d")
+    # fixed drawing order: ground planes first (under the body: seen from above, always behind it),
+    # then the body, then the spheres' wireframes (matplotlib's depth sort per collection drew a
+    # ground plane across the body)
+    ax = fig.add_subplot(projection="3d", computed_zorder=False)
     mappable, legend = None, None
     if fragments is not None:
         labels = np.asarray(fragments, dtype=np.int64)
@@ -402,7 +409,7 @@ def render_surface(x: np.ndarray, tets: np.ndarray, path: str | os.PathLike, sca
     else:
         base = np.tile([0.55, 0.7, 0.9], (len(tri), 1))
     colors = np.clip(base * shade[:, None], 0, 1)
-    ax.add_collection3d(Poly3DCollection(P, facecolors=colors, edgecolors=(0, 0, 0, 0.15), linewidths=0.2))
+    ax.add_collection3d(Poly3DCollection(P, facecolors=colors, edgecolors=(0, 0, 0, 0.15), linewidths=0.2, zorder=2))
     _obstacles(ax, x, spheres, planes)
     lo, hi = (x.min(axis=0), x.max(axis=0)) if bounds is None else (np.asarray(bounds[0]), np.asarray(bounds[1]))
     _view(ax, np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64))
