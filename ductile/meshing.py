@@ -160,6 +160,7 @@ def box(size: Sequence[float], h: float, origin: Sequence[float] = (0.0, 0.0, 0.
 
     Examples
     --------
+    >>> from ductile.meshing import box
     >>> m = box((1.0, 0.2, 0.1), h=0.1)
     >>> bool(abs(m.volumes().sum() - 0.02) < 1e-12)
     True

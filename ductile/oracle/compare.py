@@ -1,6 +1,6 @@
 """Compare two oracle outputs under the documented tolerance rule (``ductile oracle compare``).
 
-The rule (``docs/oracle-tolerance.md``): field ``k`` agrees when, entry by entry,
+The rule (``docs/oracle-tolerance.md``): field ``k`` agrees when, entry by entry::
 
     |got - expected| <= rtol * S_k + atol_k
 
@@ -47,7 +47,7 @@ EPS = 2.0 ** -52
 def element_floors(inp: Mapping[str, Any], expected: Mapping[str, Any], r: float = FLOOR_RTOL) -> dict[str, float]:
     """Absolute floors ``atol_k`` of the element oracle's fields (maxima over the file's elements).
 
-    With ``|.|`` the largest |entry|, ``Ds``, ``Dv`` the world edge vectors of
+    With ``|.|`` the largest ``|entry|``, ``Ds``, ``Dv`` the world edge vectors of
     positions and velocities, ``B`` the shape gradients, ``kappa = 3 |Dm| |B|``,
     ``r_B = r + 100 eps kappa`` (``eps = 2^-52``: ``inv(Dm)`` is accurate to
     about ``eps kappa`` relative, so every term that contains ``B`` carries
@@ -142,7 +142,7 @@ def default_tolerance(oracle: str, inp: Mapping[str, Any] | None, expected: Mapp
 
 def compare_fields(expected: np.ndarray, got: np.ndarray, name: str, rtol: float, atol: float,
                    what: str = "element") -> tuple[list[str], float]:
-    """Differences of one field stacked over entities; returns (problems, largest |diff| / allowed)."""
+    """Differences of one field stacked over entities; returns (problems, largest ``|diff|`` / allowed)."""
     E, G = np.asarray(expected, dtype=float), np.asarray(got, dtype=float)
     if E.shape != G.shape:
         return [f"field '{name}' has shape {G.shape}, expected {E.shape}"], np.inf

@@ -24,7 +24,7 @@ __all__ = ["element_oracle", "DEGENERATE_RTOL", "SYMMETRY_RTOL"]
 
 _ELEMENT_KEYS = ("rest", "position", "velocity", "plastic_strain")
 _TOP_KEYS = ("material", "elements", "comment")
-#: A rest tetrahedron counts as degenerate when |det Dm| is at most this
+#: A rest tetrahedron counts as degenerate when ``|det Dm|`` is at most this
 #: fraction of the product of its three edge lengths from node 1 (the sine
 #: of the solid angle at node 1). 1e-13 is a few hundred times the rounding
 #: of the determinant itself (~1e-16 relative), so a well-posed element of

@@ -33,7 +33,7 @@ __all__ = ["separation_oracle", "ZERO_FORCE_RTOL", "GAP_RTOL", "GAP_FLOOR_RTOL"]
 #: rounding noise have no direction.
 ZERO_FORCE_RTOL = 1e-14
 #: The largest eigenvector is reported as determined only when the two largest
-#: eigenvalues differ by more than this fraction of the node's largest |eigenvalue| ...
+#: eigenvalues differ by more than this fraction of the node's largest ``|eigenvalue|`` ...
 GAP_RTOL = 1e-6
 #: ... and by more than this fraction of the mesh's force scale (:func:`force_scale`): a
 #: node whose tensor is rounding noise (rigid motion) has no direction. 1e-8 lies above the

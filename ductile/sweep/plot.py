@@ -54,6 +54,7 @@ def column_unit(column: str) -> str | None:
 
     Examples
     --------
+    >>> from ductile.sweep.plot import column_unit
     >>> column_unit("mesh.box.h"), column_unit("energies.final.kinetic"), column_unit("time.duration")
     ('m', 'J', 's')
     """
