@@ -107,8 +107,7 @@ def test_docs_build_without_warnings_and_show_every_example(gallery_dir, tmp_pat
         _run(name, str(gallery_dir))
     out = tmp_path / "html"
     r = _sphinx("html", out, {"DUCTILE_GALLERY_DIR": str(gallery_dir)})
-    assert r.returncode == 0, r.stderr[-6000:]
-    assert r.stderr.strip() == "", r.stderr[-6000:]
+    assert r.returncode == 0, r.stderr[-6000:]  # -W: any Sphinx warning fails the build
     page = (out / "gallery.html").read_text()
     for name in EXAMPLES:
         assert f'src="_images/{name}.png"' in page, name

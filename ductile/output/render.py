@@ -412,7 +412,10 @@ def render_surface(x: np.ndarray, tets: np.ndarray, path: str | os.PathLike, sca
     ax.add_collection3d(Poly3DCollection(P, facecolors=colors, edgecolors=(0, 0, 0, 0.15), linewidths=0.2, zorder=2))
     _obstacles(ax, x, spheres, planes)
     lo, hi = (x.min(axis=0), x.max(axis=0)) if bounds is None else (np.asarray(bounds[0]), np.asarray(bounds[1]))
-    _view(ax, np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64))
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    for c, r in spheres:  # the view holds the spheres too (the axes clip what lies outside them)
+        lo, hi = np.minimum(lo, np.asarray(c) - r), np.maximum(hi, np.asarray(c) + r)
+    _view(ax, lo, hi)
     _declutter(fig, ax)
     extra = []
     if title:  # just above the drawn box (an axes title would sit at the top of the empty axes area)
