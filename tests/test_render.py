@@ -177,3 +177,13 @@ def test_every_sweep_column_has_a_unit():
                 "first_fracture_time": "s", "steps": "-", "fracture.crack.area": "m^2", "physics.gravity": "m/s^2"}
     assert {k: column_unit(k) for k in expected} == expected
     assert axis_label("mesh.box.h") == "mesh.box.h [m]"
+
+
+def test_view_holds_a_sphere_above_the_body(bar, tmp_path):
+    # a sphere of radius 0.05 m centred 0.4 m above a 0.1 m high bar: the view's z range grows from
+    # 0.1 m to 0.55 m (equal aspect), so the picture grows taller by far more than 1.5x
+    x, tets = bar
+    plain = render_surface(x, tets, tmp_path / "p.png")
+    ball = render_surface(x, tets, tmp_path / "s.png", spheres=[(np.array([0.5, 0.1, 0.5]), 0.05)])
+    hp, hs = mpimg.imread(plain).shape[0], mpimg.imread(ball).shape[0]
+    assert hs > 1.5 * hp, (hp, hs)
