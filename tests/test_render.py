@@ -187,3 +187,14 @@ def test_view_holds_a_sphere_above_the_body(bar, tmp_path):
     ball = render_surface(x, tets, tmp_path / "s.png", spheres=[(np.array([0.5, 0.1, 0.5]), 0.05)])
     hp, hs = mpimg.imread(plain).shape[0], mpimg.imread(ball).shape[0]
     assert hs > 1.5 * hp, (hp, hs)
+
+
+def test_energy_plot_is_cropped(tmp_path):
+    from ductile.output.render import plot_energy
+    from ductile.simulation import ENERGY_TERMS
+
+    t = np.linspace(0.0, 1.0, 50)
+    hist = {k: np.zeros_like(t) for k in ENERGY_TERMS}
+    hist.update(t=t, kinetic=np.sin(t), elastic=np.cos(t), external_work=t)
+    p = plot_energy(hist, tmp_path / "e.png", title="energy")
+    assert max(_white_margins(p)) <= MARGIN_PX, _white_margins(p)

@@ -80,10 +80,10 @@ def plot_energy(history: Mapping[str, np.ndarray], path: str | os.PathLike, titl
     ax.set_ylabel("energy [J]")
     ax.set_title(title or "energy")
     ax.grid(alpha=0.3)
-    # the legend beside the plot, not over the curves
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    # the legend under the plot, not over the curves
+    legend = ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     path = Path(path)
-    fig.savefig(path, bbox_inches="tight", pad_inches=0.05)
+    _save_cropped(fig, path, [legend])
     plt.close(fig)
     return path
 
