@@ -187,9 +187,9 @@ def _ticks(ax, ext: np.ndarray) -> None:
         nbins = int(np.clip(round(5 * e / ext.max()), 1, 5))
         axis.set_major_locator(MaxNLocator(nbins=nbins, steps=[1, 2, 2.5, 5, 10], min_n_ticks=2))
         axis.set_tick_params(labelsize=8, pad=1)
-    ax.set_xlabel("x [m]", labelpad=6)
-    ax.set_ylabel("y [m]", labelpad=6)
-    ax.set_zlabel("z [m]", labelpad=6)
+    ax.set_xlabel("x [m]", labelpad=8)
+    ax.set_ylabel("y [m]", labelpad=8)
+    ax.set_zlabel("z [m]", labelpad=8)
     if hasattr(ax.zaxis, "set_ticks_position"):  # matplotlib >= 3.8: z on the left edge, clear of y's end
         ax.zaxis.set_ticks_position("lower")
         ax.zaxis.set_label_position("lower")
@@ -240,7 +240,8 @@ def _declutter(fig, ax) -> None:
 
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
-    kept: list = [a.label.get_window_extent(renderer) for a in (ax.xaxis, ax.yaxis, ax.zaxis)]
+    # an axis label is rotated along its axis: its upright box's corners are empty, so it counts at 85 %
+    kept: list = [a.label.get_window_extent(renderer).expanded(0.85, 0.85) for a in (ax.xaxis, ax.yaxis, ax.zaxis)]
     for axis in sorted((ax.xaxis, ax.yaxis, ax.zaxis), key=lambda a: len(a.get_major_locator()())):
         lo, hi = sorted(axis.get_view_interval())
         values, drop = [], False
