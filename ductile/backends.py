@@ -42,5 +42,6 @@ def check_backend(name: str) -> str:
         try:
             from . import fast  # noqa: F401
         except ImportError as e:
-            raise InputError(f"backend 'numba' needs numba (pip install -e \".[fast]\"): {e}") from None
+            raise InputError("backend 'numba' needs numba (pip install \"ductile-fracture[fast]\", or "
+                             f"pip install -e \".[fast]\" in a checkout): {e}") from None
     return name

@@ -1,8 +1,8 @@
 """Compiled fast path (numba): the element physics and the fracture detection in fused kernels.
 
-Installed with the ``[fast]`` extra (``pip install -e ".[fast]"``) and chosen
-with ``backend = "numba"`` (scene key ``[physics] backend``, ``--backend numba``
-on ``ductile run``/``bench``/``verify``). The numpy path of
+Installed with the ``[fast]`` extra (``pip install "ductile-fracture[fast]"``; from a
+checkout ``pip install -e ".[fast]"``) and chosen with ``backend = "numba"`` (scene
+key ``[physics] backend``, ``--backend numba`` on ``ductile run``/``bench``/``verify``). The numpy path of
 :mod:`ductile.element` and :mod:`ductile.physics` stays the definition: the
 kernels here compute the same formulas in the same order per element (the
 same closed-form eigensolver, :func:`ductile.element.symmetric_eigh`, with a

@@ -7,13 +7,16 @@ built from ``pyproject.toml``, installed into a fresh folder with
 runs with ``-S`` (no ``.pth`` processing), so an editable install of the
 checkout cannot lend a missing module; ``PYTHONPATH`` holds the wheel's
 folder and, after it, the environment's site-packages for the
-dependencies.
+dependencies. The wheel is built once, with ``pip wheel -v``, so that the
+build's own warnings (a deprecated ``pyproject.toml`` form, a file the
+build refuses) are read from its log.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import sysconfig
@@ -23,6 +26,8 @@ from pathlib import Path
 
 import pytest
 
+from plain_install import blocked_modules, blocker_prelude
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -31,17 +36,19 @@ def installed(tmp_path_factory) -> dict:
     base = tmp_path_factory.mktemp("wheel")
     dist, target, cwd = base / "dist", base / "site", base / "cwd"
     cwd.mkdir()
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(dist), str(ROOT)],
-                       capture_output=True, text=True, timeout=600)
+    # PYTHONDONTWRITEBYTECODE (set in some shells) only makes setuptools say it skips byte-compiling
+    build_env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-v", "--no-deps", "-w", str(dist), str(ROOT)],
+                       capture_output=True, text=True, timeout=600, env=build_env)
     assert r.returncode == 0, r.stderr[-2000:]
-    (wheel,) = dist.glob("ductile-*.whl")
+    (wheel,) = dist.glob("ductile_fracture-*.whl")
     r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
                         str(wheel)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     site = dict.fromkeys([sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]])
     env["PYTHONPATH"] = os.pathsep.join([str(target), *site])
-    return {"wheel": wheel, "target": target, "cwd": cwd, "env": env}
+    return {"wheel": wheel, "target": target, "cwd": cwd, "env": env, "build_log": r.stdout + r.stderr}
 
 
 def _run(installed: dict, *args: str, stdin: str | None = None, timeout: float = 900) -> subprocess.CompletedProcess:
@@ -58,6 +65,49 @@ def test_wheel_holds_one_library_and_its_data(installed):
                    "ductile_verification/golden/element_uniaxial.json", "ductile/schemas/element_oracle_input.json",
                    "ductile/scenes/bar_break.toml", "ductile/scenes/notched_bar.geo"):
         assert needed in names, needed
+
+
+# pip's own notes about the index locations configured on this machine are not the build's
+PIP_INDEX_NOTE = re.compile(r"WARNING: Location '[^']*' is ignored")
+
+
+def test_the_build_gives_no_warning(installed):
+    # setuptools announces deprecations (e.g. the `project.license` table form, unsupported after
+    # 2027-02-18) as SetuptoolsDeprecationWarning and other problems as "warning:" lines
+    lines = [ln for ln in installed["build_log"].splitlines()
+             if re.search(r"warn|deprecat", ln, re.I) and not PIP_INDEX_NOTE.search(ln)]
+    assert not lines, lines[:10]
+
+
+def test_wheel_metadata_license_and_name(installed):
+    z = zipfile.ZipFile(installed["wheel"])
+    names = z.namelist()
+    (meta,) = [n for n in names if n.endswith(".dist-info/METADATA")]
+    fields = [ln for ln in z.read(meta).decode().splitlines() if ": " in ln]
+    assert "Name: ductile-fracture" in fields
+    assert "License-Expression: MIT" in fields and "License-File: LICENSE" in fields
+    requires_python = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["requires-python"]
+    assert f"Requires-Python: {requires_python}" in fields
+    (lic,) = [n for n in names if n.endswith(".dist-info/licenses/LICENSE")]
+    assert z.read(lic).decode() == (ROOT / "LICENSE").read_text()
+
+
+def test_installed_version_is_the_package_version(installed):
+    r = _run(installed, "-c", "import importlib.metadata as m, ductile; "
+                              "print(m.version('ductile-fracture'), ductile.__version__)")
+    assert r.returncode == 0, r.stderr
+    installed_version, package_version = r.stdout.split()
+    assert installed_version == package_version
+
+
+def test_data_command_points_into_the_wheel(installed):
+    for kind, member in (("golden", "element_uniaxial.json"), ("sweeps", "mesh_convergence.toml"),
+                         ("meshes", "bar.msh")):
+        r = _run(installed, "-m", "ductile", "data", kind)
+        assert r.returncode == 0, r.stderr
+        folder = Path(r.stdout.strip())
+        assert folder == installed["target"] / "ductile_verification" / kind, folder
+        assert (folder / member).is_file(), member
 
 
 def test_every_package_of_the_source_is_in_the_wheel(installed):
@@ -99,6 +149,8 @@ def test_both_oracles_from_wheel(installed):
 
 
 def test_verify_quick_from_wheel(installed):
-    r = _run(installed, "-m", "ductile", "verify", "--quick")
+    # as from `pip install ductile-fracture` alone: no extra (pytest, dask, numba, ...) importable
+    code = blocker_prelude(blocked_modules()) + "from ductile.cli import main\nsys.exit(main(sys.argv[1:]))\n"
+    r = _run(installed, "-c", code, "verify", "--quick")
     assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-3000:])
     assert "cases passed" in r.stdout

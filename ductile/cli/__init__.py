@@ -25,6 +25,7 @@ from .. import __version__
 #: Modules that contribute subcommands (each has ``register(subparsers)``).
 COMMAND_MODULES = [
     "ductile.cli.bench",
+    "ductile.cli.data",
     "ductile.cli.mesh",
     "ductile.cli.oracle",
     "ductile.cli.run",

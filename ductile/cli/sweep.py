@@ -72,7 +72,8 @@ def _run(args: argparse.Namespace) -> int:
         from ..sweep.driver import run_sweep
         import distributed  # noqa: F401
     except ImportError:
-        raise CommandError("needs dask.distributed: pip install 'ductile[sweep]'") from None
+        raise CommandError("needs dask.distributed: pip install 'ductile-fracture[sweep]' "
+                           "(or pip install -e '.[sweep]' in a checkout)") from None
     out = Path(args.output) if args.output else Path("sweeps") / spec.name
     res = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                     progress=not args.quiet)
