@@ -511,7 +511,9 @@ class Simulation:
         writer : ductile.output.rundir.RunDirectory, optional
             Receives every frame (``writer.frame(sim)``).
         progress : bool
-            Show a tqdm progress bar (steps/s and simulated time).
+            Show a tqdm progress bar (steps/s and simulated time) on stderr; when
+            stderr is not a terminal, a plain line every tenth of the run or 30 s
+            (:func:`ductile.progress.progress_bar`).
         record_every : int, optional
             Energy history sampling in steps (default: about 400 rows per run).
         plan : RunPlan, optional
@@ -531,11 +533,10 @@ class Simulation:
         self.plan = plan
         bar = None
         if progress:
-            from tqdm import tqdm
+            from .progress import progress_bar
 
             left = plan.t_start + plan.duration - self.state.t
-            bar = tqdm(total=max(1, int(math.ceil(left / self.dt))), unit="step", dynamic_ncols=True,
-                       desc=self.name)
+            bar = progress_bar(max(1, int(math.ceil(left / self.dt))), self.name, "step")
         wall0 = time.perf_counter()
         try:
             if fresh:

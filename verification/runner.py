@@ -79,9 +79,9 @@ def run_cases(cases: Sequence[Case], quick: bool = False, out_dir: str | Path = 
     results = []
     bar = None
     if progress:
-        from tqdm import tqdm
+        from ductile.progress import progress_bar
 
-        bar = tqdm(total=len(cases), desc="verify", unit="case", file=sys.stderr)
+        bar = progress_bar(len(cases), "verify", "case", file=sys.stderr)
     with tempfile.TemporaryDirectory(prefix="ductile-verify-") as tmp:
         ctx = Context(quick=quick, workdir=Path(tmp), progress=progress)
         for c in cases:

@@ -210,11 +210,10 @@ def _follow(client, futs: dict, rows: dict, res: SweepResult, nthreads: int, d: 
             progress: bool) -> None:
     """Collect finished cases as they come, updating the progress bar and the table."""
     from distributed import wait
-    from tqdm import tqdm
+    from ..progress import progress_bar
 
     pending = set(futs)
-    bar = tqdm(total=len(futs), unit="case", desc="sweep", disable=not progress, dynamic_ncols=True,
-               file=sys.stderr)
+    bar = progress_bar(len(futs), "sweep", "case", file=sys.stderr, disable=not progress)
     failed = 0
     try:
         while pending:
