@@ -26,9 +26,10 @@ class                              raised when
                                    cleanly at a step boundary, with a checkpoint)
 =================================  =================================================
 
-:class:`StepTooLargeWarning` (a user step above the stable bound) and
-:class:`MixedMeshWarning` (a mesh file's non-tetrahedral cells dropped) are
-the warning classes.
+:class:`StepTooLargeWarning` (a user step above the stable bound),
+:class:`MixedMeshWarning` (a mesh file's non-tetrahedral cells dropped) and
+:class:`CoarseMeshWarning` (a box meshed with fewer than two elements across)
+are the warning classes.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ __all__ = [
     "RunInterrupted",
     "StepTooLargeWarning",
     "MixedMeshWarning",
+    "CoarseMeshWarning",
 ]
 
 
@@ -172,3 +174,11 @@ class StepTooLargeWarning(UserWarning):
 
 class MixedMeshWarning(UserWarning):
     """A mesh file held volume cells other than tetrahedra; they were dropped (the message counts them)."""
+
+
+class CoarseMeshWarning(UserWarning):
+    """A box's element size exceeds its smallest dimension or leaves fewer than two elements across it.
+
+    Often a length typed in the wrong unit (``h = 20`` meaning millimetres for a
+    0.2 m box); the message gives h, the dimension and the count across it.
+    """

@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import contextlib
 import math
+import numbers
 import os
+import warnings
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
 import numpy as np
 
-from .errors import MeshError
+from .errors import CoarseMeshWarning, MeshError
 from .mesh import TetMesh
 
 __all__ = ["box", "cylinder", "sphere", "from_geo"]
@@ -171,12 +173,27 @@ def box(size: Sequence[float], h: float, origin: Sequence[float] = (0.0, 0.0, 0.
     if origin_.shape != (3,) or not np.all(np.isfinite(origin_)):
         raise ValueError(f"box origin must be three finite numbers, got {origin_.tolist()}")
     _check_output(output)
+    if isinstance(h, numbers.Real) and math.isfinite(h) and h > 0:  # else _session refuses h
+        _warn_if_coarse(size_, float(h))
     with _session(h) as gmsh:
         v = gmsh.model.occ.addBox(*origin_, *size_)
         gmsh.model.occ.synchronize()
         _name_box_faces(gmsh, origin_, origin_ + size_, v)
         _body(gmsh, v)
         return _extract(gmsh, output)
+
+
+def _warn_if_coarse(size: np.ndarray, h: float) -> None:
+    """Warn (:class:`CoarseMeshWarning`) if ``h`` exceeds the box's smallest dimension or gives
+    fewer than two elements across it (often a length in the wrong unit: h = 20 for a 0.2 m box)."""
+    axis = int(np.argmin(size))
+    across = float(size[axis]) / h
+    if across < 2:
+        smallest = f"the smallest box dimension {size[axis]:g} m ({'xyz'[axis]})"
+        what = (f"exceeds {smallest}: {across:.3g} element sizes across it" if across < 1
+                else f"gives {across:.3g} element size{'' if across == 1 else 's'} across {smallest}")
+        warnings.warn(f"box mesh size h = {h:g} m {what}; lengths are in metres: give h <= "
+                      f"{size[axis] / 2:g} m for at least two elements across", CoarseMeshWarning, stacklevel=3)
 
 
 def cylinder(radius: float, length: float, h: float, axis: int = 0,
