@@ -162,3 +162,20 @@ def test_data_lists_every_kind():
     assert str((ROOT / "verification" / "golden").resolve()) in lines[0]
     assert "not in this installation" in lines[2]
 
+
+def test_citation_file_matches_the_package_and_names_the_two_papers():
+    # validated against the CFF 1.2.0 schema with cffconvert when written; here what can drift:
+    # the version, the license, and the references to the papers the method implements
+    yaml = pytest.importorskip("yaml")
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["type"] == "software"
+    assert {"authors", "message", "title"} <= set(cff)
+    assert cff["version"] == __version__ == PYPROJECT["project"]["version"]
+    assert cff["license"] == PYPROJECT["project"]["license"]
+    refs = {(r["title"], r["year"], r["start"], r["end"]) for r in cff["references"]}
+    assert refs == {("Graphical modeling and animation of brittle fracture", 1999, 137, 146),
+                    ("Graphical modeling and animation of ductile fracture", 2002, 291, 294)}
+    ductile_paper = next(r for r in cff["references"] if r["year"] == 2002)
+    assert (ductile_paper["journal"], ductile_paper["volume"], ductile_paper["issue"]) == (
+        "ACM Transactions on Graphics", 21, 3)
+    assert [a["family-names"] for a in ductile_paper["authors"]] == ["O'Brien", "Bargteil", "Hodgins"]
