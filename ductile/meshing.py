@@ -162,7 +162,7 @@ def box(size: Sequence[float], h: float, origin: Sequence[float] = (0.0, 0.0, 0.
 
     Examples
     --------
-    >>> m = box((1.0, 0.2, 0.1), h=0.1)
+    >>> m = box((1.0, 0.2, 0.1), h=0.05)
     >>> bool(abs(m.volumes().sum() - 0.02) < 1e-12)
     True
     """

@@ -1,12 +1,13 @@
 """Progress of a long loop: a tqdm bar on a terminal, a few plain lines anywhere else.
 
-A tqdm bar redraws itself many times a second; written to a file, a pipe or
-a batch system's log, every redraw is kept (a 4-minute run left 214 kB of
-them). :func:`progress_bar` gives the bar only when its stream is a
-terminal, and otherwise a :class:`PlainProgress`: one line each time another
-tenth of the total is done or 30 s have passed since the last line, and one
-line at the end, so a log holds a dozen lines per 5 minutes of loop,
-whatever the number of steps.
+A tqdm bar redraws itself about ten times a second; written to a file, a
+pipe or a batch system's log, every redraw is kept (``ductile run bar_pull``
+with stderr to a file: 861 redraws, 72 kB, in a 2-minute run).
+:func:`progress_bar` gives the bar only when its stream is a terminal, and
+otherwise a :class:`PlainProgress`: one line each time another tenth of the
+total is done or 30 s have passed since the last line, and one line at the
+end: at most eleven lines plus two a minute, whatever the number of steps
+(the same run: 11 lines; 845 bytes with the run's plan line).
 """
 
 from __future__ import annotations
