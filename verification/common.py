@@ -37,13 +37,19 @@ def committed_mesh(name: str):
 @functools.lru_cache(maxsize=None)
 def box_mesh(size: tuple[float, float, float], h: float, workdir: str):
     """gmsh box mesh, generated once per run (cached in-process and on disk in ``workdir``)."""
+    import warnings
+
+    from ductile.errors import CoarseMeshWarning
     from ductile.io import read_mesh
     from ductile.meshing import box
 
     p = Path(workdir) / f"box_{size[0]:g}x{size[1]:g}x{size[2]:g}_h{h:g}.msh"
     if p.is_file():
         return read_mesh(p)
-    return box(size, h, output=p)
+    with warnings.catch_warnings():
+        # a study's coarsest levels (down to one element size across a bar) are chosen, not a slip of unit
+        warnings.simplefilter("ignore", CoarseMeshWarning)
+        return box(size, h, output=p)
 
 
 def fit_rate(h: np.ndarray, err: np.ndarray) -> tuple[float, float]:
