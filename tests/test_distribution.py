@@ -138,7 +138,8 @@ def _cli(*argv: str) -> tuple[int, str, str]:
 
 @pytest.mark.parametrize("kind, folder, member", [("golden", "verification/golden", "element_uniaxial.json"),
                                                   ("sweeps", "verification/sweeps", "mesh_convergence.toml"),
-                                                  ("meshes", "meshes", "bar.msh")])
+                                                  ("meshes", "meshes", "bar.msh"),
+                                                  ("validation", "verification/validation", "torsion.toml")])
 def test_data_prints_the_folder_of_one_kind(kind, folder, member):
     code, out, err = _cli("data", kind)
     assert code == 0, err
@@ -147,11 +148,16 @@ def test_data_prints_the_folder_of_one_kind(kind, folder, member):
     assert (Path(out.strip()) / member).is_file()
 
 
-def test_data_says_what_this_installation_does_not_hold():
-    code, out, err = _cli("data", "validation")
-    assert code == 2 and out == ""
-    assert err.strip() == ("ductile data: error: validation: not in this installation "
-                           f"(ductile {__version__} ships no ductile_verification.validation)")
+def test_data_says_what_this_installation_does_not_hold(monkeypatch):
+    # an installation without the suite's package (a library-only install): every kind is missing
+    import importlib.util
+
+    from ductile.cli import data
+
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)
+    assert data.data_path("validation") is None
+    assert data._missing("validation") == (f"not in this installation (ductile {__version__} ships no "
+                                           "ductile_verification.validation)")
 
 
 def test_data_lists_every_kind():
@@ -160,7 +166,7 @@ def test_data_lists_every_kind():
     lines = out.splitlines()
     assert [ln.split()[0] for ln in lines] == ["golden", "sweeps", "validation", "meshes"]
     assert str((ROOT / "verification" / "golden").resolve()) in lines[0]
-    assert "not in this installation" in lines[2]
+    assert str((ROOT / "verification" / "validation").resolve()) in lines[2]
 
 
 def test_citation_file_matches_the_package_and_names_the_two_papers():

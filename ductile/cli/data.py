@@ -24,7 +24,7 @@ DATA: dict[str, tuple[str, str]] = {
     "golden": ("ductile_verification.golden",
                "golden vectors for other implementations: oracle inputs, expected outputs, tolerances"),
     "sweeps": ("ductile_verification.sweeps", "the verification suite's sweep files (ductile sweep FILE)"),
-    "validation": ("ductile_verification.validation", "validation data against measured experiments"),
+    "validation": ("ductile_verification.validation", "the validation benchmarks as scene files (ductile run FILE)"),
     "meshes": ("ductile_verification.meshes", "the committed gmsh meshes the tests and studies use"),
 }
 
