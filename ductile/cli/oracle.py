@@ -21,7 +21,7 @@ import sys
 from typing import Any, Callable
 
 from ..errors import OracleInputError
-from ..oracle._json import read_json, to_json
+from ..oracle._json import golden_input, read_json, to_json
 
 __all__ = ["ORACLES", "register"]
 
@@ -61,7 +61,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     for name, (_, _, help_) in ORACLES.items():
         k = kinds.add_parser(name, help=help_, description=help_)
         k.add_argument("file", nargs="?", default="-", metavar="FILE|-",
-                       help="input JSON file, or - (default) for stdin")
+                       help="input JSON file, or - (default) for stdin; a golden file "
+                            "(verification/golden/*.json) is read through its 'input'")
         k.add_argument("--compact", action="store_true", help="write the JSON on one line")
         k.set_defaults(func=_run)
     c = kinds.add_parser("compare", help="compare two oracle outputs under the documented tolerance rule",
@@ -81,7 +82,7 @@ def _run(args: argparse.Namespace) -> int:
     prefix = f"ductile oracle {args.oracle}: error:"
     try:
         fn = _load(args.oracle)
-        data = read_json(args.file)
+        data = golden_input(read_json(args.file), args.oracle, "FILE" if args.file == "-" else args.file)
         out = fn(data)
         text = json.dumps(to_json(out), indent=None if args.compact else 1, allow_nan=False)
     except RecursionError:

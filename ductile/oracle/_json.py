@@ -22,9 +22,12 @@ import numpy as np
 from ..errors import OracleInputError
 
 __all__ = ["parse_json", "read_json", "require", "type_name", "check_keys", "number", "matrix", "index_matrix",
-           "to_json",
-           "write_json", "schema_path"]
+           "to_json", "write_json", "schema_path", "is_golden", "golden_input", "GOLDEN_KEYS"]
 
+#: the keys of a golden file (``verification/golden/*.json``): ``input`` is an oracle input,
+#: ``expected`` its output; no oracle input or output has a key ``oracle``
+GOLDEN_ORACLES = ("element", "separation", "fracture")
+GOLDEN_KEYS = ("oracle", "description", "produced_by", "tolerance", "input", "expected")
 
 
 def _reject_constant(name: str) -> float:
@@ -218,6 +221,29 @@ def index_matrix(v: Any, cols: int, n: int, where: str) -> np.ndarray:
                 raise OracleInputError(f"{w}: node index {x!r} is outside [0, {n})")
             out[i, j] = int(f)
     return out
+
+
+def is_golden(doc: Any) -> bool:
+    """Whether ``doc`` is a golden file (an object with ``oracle`` and ``input``) rather than an oracle document."""
+    return isinstance(doc, Mapping) and "oracle" in doc and "input" in doc
+
+
+def golden_input(doc: Any, oracle: str, where: str = "input") -> Any:
+    """The oracle input of ``doc``: its ``input`` when it is a golden file of ``oracle``, else ``doc`` itself.
+
+    Raises
+    ------
+    OracleInputError
+        A golden file of another oracle (``where: a golden file of the trace oracle, not of element``)
+        or with keys outside :data:`GOLDEN_KEYS`.
+    """
+    if not is_golden(doc):
+        return doc
+    check_keys(doc, GOLDEN_KEYS, where)
+    if doc["oracle"] != oracle:
+        hint = f" (run 'ductile oracle {doc['oracle']}' on it)" if doc["oracle"] in GOLDEN_ORACLES else ""
+        raise OracleInputError(f"{where}: a golden file of the {doc['oracle']!r} oracle, not of {oracle!r}{hint}")
+    return doc["input"]
 
 
 def to_json(a: Any) -> Any:
