@@ -238,6 +238,8 @@ def test_compare_names_each_defect_of_a_wrong_remesh(tmp_path):
     a, b, s = q["edge"][0], q["edge"][1], q["parameter"]
     for k in ("points", "positions", "velocities"):
         w[k][q["node"]] = ((1 - s) * np.array(w[k][a]) + s * np.array(w[k][b])).tolist()
+    # a consistent document (else compare refuses it as malformed): its crack triangles from its points
+    w["invariants"]["crack_triangles"] = np.asarray(w["points"])[np.asarray(w["crack_faces"])].tolist()
     out = _compare_cli(tmp_path, golden, w)
     assert out.returncode == 1, out.stdout + out.stderr
     text = out.stdout

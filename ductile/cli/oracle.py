@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import sys
 from typing import Any, Callable
 
@@ -72,9 +73,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                                      "Exit 0: agree, 1: differ, 2: bad input.")
     c.add_argument("expected", metavar="EXPECTED", help="golden file or oracle output (JSON)")
     c.add_argument("actual", metavar="ACTUAL", help="oracle output (JSON; a golden file's 'expected' is used)")
-    c.add_argument("--input", metavar="FILE", help="the oracle input, for the absolute floors of a bare EXPECTED")
-    c.add_argument("--rtol", type=float, default=None, help="relative tolerance (default: the golden file's, "
-                   "else 1e-12)")
+    c.add_argument("--input", metavar="FILE", help="the oracle input, for the absolute floors of a bare EXPECTED "
+                   "(ductile's oracle must give EXPECTED from it); with a golden EXPECTED it must be its 'input'")
+    c.add_argument("--rtol", type=float, default=None, help="relative tolerance, finite and >= 0 (default: the "
+                   "golden file's, else 1e-12)")
     c.set_defaults(func=_compare)
 
 
@@ -104,8 +106,33 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tolerance_and_input(args: argparse.Namespace, exp: dict, kind: str, expected: dict) -> dict[str, Any]:
+    """The tolerance of the comparison; ``--input`` must be EXPECTED's input (see ``_compare``)."""
+    from ..oracle._json import is_golden
+    from ..oracle.compare import DEFAULT_RTOL, compare_documents, default_tolerance
+
+    golden = is_golden(exp)
+    inp = golden_input(read_json(args.input), kind, "--input") if args.input else None
+    if golden and inp is not None and inp != exp["input"]:
+        raise OracleInputError(f"--input {args.input}: not the input of the golden file EXPECTED "
+                               "(leave --input out: the golden file's own 'input' is used)")
+    if golden and args.rtol is None:
+        return dict(exp["tolerance"])
+    if golden:
+        inp = exp["input"]
+    tol = default_tolerance(kind, inp, expected, DEFAULT_RTOL if args.rtol is None else args.rtol)
+    if inp is not None and not golden:
+        # a bare EXPECTED carries no input: the one given must produce it, else its floors are not EXPECTED's
+        problems, _ = compare_documents(kind, expected, json.loads(json.dumps(to_json(_load(kind)(inp)))), tol)
+        if problems:
+            raise OracleInputError(f"--input {args.input}: ductile's {kind} oracle on it does not give EXPECTED "
+                                   f"({problems[0]}); the floors would not be EXPECTED's")
+    return tol
+
+
 def _compare(args: argparse.Namespace) -> int:
-    from ..oracle.compare import DEFAULT_RTOL, compare_documents, default_tolerance, guess_oracle
+    from ..oracle._json import is_golden
+    from ..oracle.compare import compare_documents, guess_oracle
 
     prefix = "ductile oracle compare: error:"
     try:
@@ -113,15 +140,15 @@ def _compare(args: argparse.Namespace) -> int:
         for name, doc in (("EXPECTED", exp), ("ACTUAL", act)):
             if not isinstance(doc, dict):
                 raise OracleInputError(f"{name}: expected a JSON object")
-        golden = "expected" in exp and "oracle" in exp
-        expected = exp["expected"] if golden else exp
-        actual = act["expected"] if "expected" in act and "oracle" in act else act
-        kind = exp["oracle"] if golden else guess_oracle(expected)
-        if golden and args.rtol is None:
-            tol = exp["tolerance"]
-        else:
-            inp = read_json(args.input) if args.input else (exp.get("input") if golden else None)
-            tol = default_tolerance(kind, inp, expected, DEFAULT_RTOL if args.rtol is None else args.rtol)
+        expected = exp["expected"] if is_golden(exp) else exp
+        actual = act["expected"] if is_golden(act) else act
+        kind = exp["oracle"] if is_golden(exp) else guess_oracle(expected)
+        if kind not in ORACLES:
+            raise OracleInputError(f"EXPECTED: a golden file of the {kind!r} oracle ('compare' takes element, "
+                                   "separation and fracture outputs)")
+        if args.rtol is not None and not (math.isfinite(args.rtol) and args.rtol >= 0):
+            raise OracleInputError(f"--rtol: must be a finite number >= 0, got {args.rtol}")
+        tol = _tolerance_and_input(args, exp, kind, expected)
         problems, worst = compare_documents(kind, expected, actual, tol)
     except (ValueError, TypeError, KeyError, IndexError) as e:
         msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
@@ -136,3 +163,4 @@ def _compare(args: argparse.Namespace) -> int:
         return 1
     print(f"{kind} outputs agree (largest difference {worst:.3g} of the allowed)")
     return 0
+

@@ -222,6 +222,7 @@ class _Geometry:
     sign: dict[int, int]                # -1, 0, 1 per star node (changed by snapping)
     scale: float                        # longest star extent (world); world coordinates are divided by it
     edges: list[tuple[int, int]]        # candidate edges (a < b), sorted
+    first: dict[tuple[int, int], int]   # per candidate edge: its end with the smaller rest-then-world key
 
 
 @dataclass
@@ -276,11 +277,14 @@ def _geometry(state: State, topo: Topology, node: int, nrm: np.ndarray, star: li
     def _geo(v: int) -> tuple[float, ...]:
         return tuple(np.asarray(state.rest[v], dtype=np.float64).tolist()) + tuple(_xw(state, v).tolist())
 
+    keys = {v: _geo(v) for e in edges for v in e}
+
     def _edge_order(e: tuple[int, int]) -> tuple[Any, ...]:
-        ka, kb = _geo(e[0]), _geo(e[1])
+        ka, kb = keys[e[0]], keys[e[1]]
         return (min(ka, kb), max(ka, kb), e)
 
-    return _Geometry(star, d, sign, scale, sorted(edges, key=_edge_order))
+    first = {(a, b): (a if keys[a] <= keys[b] else b) for a, b in edges}
+    return _Geometry(star, d, sign, scale, sorted(edges, key=_edge_order), first)
 
 
 def _cuts(g: _Geometry) -> list[tuple[int, int, float]]:
@@ -382,11 +386,17 @@ def _bad_cuts(state: State, ov: _Overlay, scale: float, min_quality: float, min_
 
 
 def _snap_bad(g: _Geometry, cuts: list[tuple[int, int, float]], bad: set[int]) -> list[int]:
-    """Snap the near end of every responsible cut edge (decided per edge); returns the new snaps."""
+    """Snap the near end of every responsible cut edge (decided per edge); returns the new snaps.
+
+    The near end is the end ``p`` with the smaller rest-then-world key when the parameter measured
+    from it is at most 1/2, else the other one: numbering-free, also at a cut exactly at the middle
+    (where "the lower index" would make the result depend on the labels)."""
     out = []
     for ci in sorted(bad):
-        a, b, s = cuts[ci]
-        v = a if s <= 0.5 else b
+        a, b, _ = cuts[ci]
+        p = g.first[(a, b)]
+        q = b if p == a else a
+        v = p if g.d[p] / (g.d[p] - g.d[q]) <= 0.5 else q
         if g.sign[v] != 0:
             g.sign[v] = 0
             out.append(v)

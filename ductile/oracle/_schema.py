@@ -58,6 +58,11 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _same(v: Any, e: Any) -> bool:
+    """JSON equality for ``enum``: ``true`` is not ``1`` (Python's ``True == 1`` is not JSON's)."""
+    return isinstance(v, bool) == isinstance(e, bool) and v == e
+
+
 def _has_type(v: Any, t: str) -> bool:
     if t == "object":
         return isinstance(v, Mapping)
@@ -153,9 +158,51 @@ def _check_array(v: list, schema: Mapping[str, Any], where: str) -> None:
         want = f"{lo}" if lo == hi else (f"at least {lo}" if hi == math.inf else f"{lo} to {hi}")
         raise OracleInputError(f"{where}: expected {want} entries, got {len(v)}")
     sub = schema.get("items")
-    if sub is not None:
+    if sub is not None and not _table_ok(v, sub):
         for i, x in enumerate(v):
             validate(x, sub, f"{where}[{i}]")
+
+
+_SCALAR_KEYS = frozenset({"type", "minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum", "description"})
+_ROW_KEYS = frozenset({"type", "minItems", "maxItems", "items", "description"})
+
+
+def _table_ok(v: list, sub: Mapping[str, Any]) -> bool:
+    """Fast path for long arrays of numbers or of fixed-size (nested) rows of numbers (node tables,
+    connectivity, triangles): True when every entry certainly satisfies ``sub``; False sends the array
+    to the entry-by-entry check, which finds and names the first violation. Same verdict, without a
+    Python call per number."""
+    import itertools
+
+    import numpy as np
+
+    if len(v) < 64:
+        return False
+    level, leaf = v, sub
+    while isinstance(leaf, Mapping) and leaf.get("type") == "array":       # a row of fixed length
+        k = leaf.get("minItems")
+        if k is None or leaf.get("maxItems") != k or not set(leaf) <= _ROW_KEYS or \
+                set(map(type, level)) != {list} or set(map(len, level)) != {k}:
+            return False
+        level, leaf = list(itertools.chain.from_iterable(level)), leaf.get("items", {})
+    if not isinstance(leaf, Mapping) or not set(map(type, level)) <= {int, float}:  # bool is its own type
+        return False
+    if set(leaf) <= {"enum", "description"} and all(type(e) in (int, float) for e in leaf.get("enum", [None])):
+        return bool(np.isin(np.asarray(level, dtype=np.float64), leaf["enum"]).all())
+    if leaf.get("type") not in ("number", "integer") or not set(leaf) <= _SCALAR_KEYS:
+        return False
+    try:
+        a = np.asarray(level, dtype=np.float64)
+    except OverflowError:
+        return False
+    ok = bool(np.isfinite(a).all())
+    if leaf["type"] == "integer":
+        ok = ok and bool((a == np.round(a)).all())
+    for key, op in (("minimum", np.greater_equal), ("maximum", np.less_equal),
+                    ("exclusiveMinimum", np.greater), ("exclusiveMaximum", np.less)):
+        if key in leaf:
+            ok = ok and bool(op(a, leaf[key]).all())
+    return ok
 
 
 def validate(value: Any, schema: Mapping[str, Any], where: str = "input") -> None:
@@ -185,7 +232,7 @@ def validate(value: Any, schema: Mapping[str, Any], where: str = "input") -> Non
         types = [types] if isinstance(types, str) else list(types)
         if not any(_has_type(value, t) for t in types):
             raise _type_error(value, types, where)
-    if "enum" in schema and value not in schema["enum"]:
+    if "enum" in schema and not any(_same(value, e) for e in schema["enum"]):
         raise OracleInputError(f"{where}: expected one of {json.dumps(schema['enum'])}, got {json.dumps(value)}")
     if _is_number(value):
         _check_number(value, schema, where)

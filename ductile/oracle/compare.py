@@ -19,12 +19,14 @@ elements as it likes.
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
+from ..errors import OracleInputError
+
 __all__ = ["ELEMENT_FIELDS", "element_floors", "separation_floors", "compare_fields", "compare_element",
-           "compare_separation", "compare_fracture", "compare_documents", "default_tolerance"]
+           "compare_separation", "compare_fracture", "compare_documents", "default_tolerance", "check_tolerance"]
 
 ELEMENT_FIELDS = ["volume", "beta", "F", "strain", "strain_rate", "plastic_strain", "elastic_strain", "stress",
                   "stress_tensile", "stress_compressive", "forces", "forces_tensile", "forces_compressive"]
@@ -126,7 +128,20 @@ def separation_floors(inp: Mapping[str, Any], r: float = FLOOR_RTOL) -> dict[str
     af = _floor_arrays(pts[tets], x[tets], v[tets], F, S, inp["material"], r)["forces"]
     a_node = np.bincount(tets.ravel(), weights=np.repeat(af, 4), minlength=len(pts))
     a = float((4 * a_node + r * t_node).max(initial=0.0))
-    return {"separation": a, "eigenvalues": a, "eigenvector": a}
+    out: dict[str, Any] = {"separation": a, "eigenvalues": a, "eigenvector": a}
+    if inp.get("criterion") == "stress":
+        out["a_proj"] = star_face_areas(x, tets, len(pts)).tolist()
+    return out
+
+
+def star_face_areas(x: np.ndarray, tets: np.ndarray, n: int) -> np.ndarray:
+    """Per node ``1/2 sum_e |a_e|`` over its elements, ``a_e`` the world area vector of the face opposite
+    the node: ``a_proj = 1/2 sum_e |a_e . n|`` moves by at most this times ``|dn|`` (the floor of ``a_proj``
+    per unit of eigenvector error)."""
+    opp = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]])
+    f = x[tets[:, opp]]                                        # (m, 4, 3 nodes, 3)
+    area = 0.5 * np.linalg.norm(np.cross(f[:, :, 1] - f[:, :, 0], f[:, :, 2] - f[:, :, 0]), axis=-1)
+    return 0.5 * np.bincount(tets.ravel(), weights=area.ravel(), minlength=n)
 
 
 def default_tolerance(oracle: str, inp: Mapping[str, Any] | None, expected: Mapping[str, Any] | None,
@@ -140,104 +155,208 @@ def default_tolerance(oracle: str, inp: Mapping[str, Any] | None, expected: Mapp
     return {"rtol": rtol, "atol": atol}
 
 
-def compare_fields(expected: np.ndarray, got: np.ndarray, name: str, rtol: float, atol: float,
+def compare_fields(expected: np.ndarray, got: np.ndarray, name: str, rtol: float, atol: Any,
                    what: str = "element") -> tuple[list[str], float]:
-    """Differences of one field stacked over entities; returns (problems, largest |diff| / allowed)."""
+    """Differences of one field stacked over entities; returns (problems, largest |diff| / allowed).
+
+    ``atol`` is one floor for every entity or one per entity (a list as long as the field).
+    """
     E, G = np.asarray(expected, dtype=float), np.asarray(got, dtype=float)
     if E.shape != G.shape:
         return [f"field '{name}' has shape {G.shape}, expected {E.shape}"], np.inf
     if E.size == 0:
         return [], 0.0
-    allowed = rtol * float(np.abs(E).max()) + atol
+    a = np.asarray(atol, dtype=float)
+    if a.ndim and a.shape != (len(E),):
+        raise ValueError(f"tolerance.atol.{name}: {a.size} floors for {len(E)} entries")
+    allowed = rtol * float(np.abs(E).max()) + a
     d = np.abs(G - E).reshape(len(E), -1).max(axis=1) if E.ndim > 1 else np.abs(G - E)
-    ratio = float(d.max() / allowed) if allowed > 0 else (0.0 if d.max() == 0 else np.inf)
+    allowed = np.broadcast_to(allowed, d.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(allowed > 0, d / np.where(allowed > 0, allowed, 1.0), np.where(d == 0, 0.0, np.inf))
     bad = np.flatnonzero(~(d <= allowed))
+    worst = float(ratio.max()) if np.isfinite(d).all() else np.inf
     if bad.size:
         i = int(bad[0])
-        return [f"field '{name}' {what} {i}: |diff| {d[i]:.3g} > allowed {allowed:.3g} "
-                f"(rtol {rtol:g} * {np.abs(E).max():.3g} + atol {atol:.3g}); {bad.size} differ"], ratio
-    return [], ratio
+        ai = float(a) if not a.ndim else float(a[i])
+        return [f"field '{name}' {what} {i}: |diff| {d[i]:.3g} > allowed {allowed[i]:.3g} "
+                f"(rtol {rtol:g} * {np.abs(E).max():.3g} + atol {ai:.3g}); {bad.size} differ"], worst
+    return [], worst
 
 
 def _stack(items: list[Mapping[str, Any]], key: str) -> np.ndarray:
     return np.array([it[key] for it in items], dtype=float)
 
 
+def _invalid(oracle: str, doc: Any) -> list[str]:
+    """ACTUAL against the oracle's output schema: one finding naming the first violation, or none."""
+    from ._schema import load_schema, validate
+
+    try:
+        validate(doc, load_schema(f"{oracle}_oracle_output"), "input")
+    except OracleInputError as e:
+        return [f"ACTUAL is not a valid {oracle} output: {e}"]
+    return []
+
+
+def check_tolerance(tolerance: Any, where: str = "tolerance") -> tuple[float, dict[str, Any]]:
+    """``(rtol, atol)`` of a tolerance object; each number finite and >= 0 (else OracleInputError)."""
+    if not isinstance(tolerance, Mapping) or "rtol" not in tolerance:
+        raise OracleInputError(f"{where}: expected an object with 'rtol'")
+    rtol = tolerance["rtol"]
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float)) or not (np.isfinite(rtol) and rtol >= 0):
+        raise OracleInputError(f"{where}.rtol: must be a finite number >= 0, got {rtol!r}")
+    atol = tolerance.get("atol", {}) or {}
+    if not isinstance(atol, Mapping):
+        raise OracleInputError(f"{where}.atol: expected an object of floors per field")
+    for k, v in atol.items():
+        try:
+            arr = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise OracleInputError(f"{where}.atol.{k}: expected a number or a list of numbers") from None
+        if isinstance(v, bool) or arr.ndim > 1 or not (np.isfinite(arr).all() and (arr >= 0).all()):
+            raise OracleInputError(f"{where}.atol.{k}: floors must be finite numbers >= 0")
+    return float(rtol), dict(atol)
+
+
 def compare_element(expected: Mapping[str, Any], got: Mapping[str, Any],
                     tolerance: Mapping[str, Any]) -> tuple[list[str], float]:
     """Element-oracle outputs: every field under the rule; beta's columns 1-3 and 4 separately."""
-    e_els, g_els = expected["elements"], got.get("elements")
-    if not isinstance(g_els, list) or len(g_els) != len(e_els):
-        return [f"{len(g_els) if isinstance(g_els, list) else 'no'} elements, expected {len(e_els)}"], np.inf
+    rtol, atol = check_tolerance(tolerance)
+    bad = _invalid("element", got)
+    if bad:
+        return bad, np.inf
+    e_els, g_els = expected["elements"], got["elements"]
+    if len(g_els) != len(e_els):
+        return [f"{len(g_els)} elements, expected {len(e_els)}"], np.inf
     if not e_els:
         return [], 0.0
-    rtol, atol = float(tolerance["rtol"]), tolerance.get("atol", {})
     problems, worst = [], 0.0
-    for k in e_els[0]:
-        if any(k not in g for g in g_els):
-            problems.append(f"field '{k}' missing")
-            continue
+    for k in ELEMENT_FIELDS:
         E, G = _stack(e_els, k), _stack(g_els, k)
         parts = [(k, E, G)]
-        if k == "beta" and E.shape == G.shape:
+        if k == "beta":
             parts = [("beta[:, 0:3]", E[..., :3], G[..., :3]), ("beta[:, 3]", E[..., 3], G[..., 3])]
         for name, e, g in parts:
-            p, r = compare_fields(e, g, name, rtol, float(atol.get(k, 0.0)))
+            p, r = compare_fields(e, g, name, rtol, atol.get(k, 0.0))
             problems += p
             worst = max(worst, r)
     return problems, worst
 
 
+def _entry(atol: Mapping[str, Any], k: str, n: int) -> np.ndarray:
+    """The floor of field ``k`` per entry (a scalar floor repeated)."""
+    return np.broadcast_to(np.asarray(atol.get(k, 0.0), dtype=float), (n,))
+
+
 def compare_separation(expected: Mapping[str, Any], got: Mapping[str, Any],
                        tolerance: Mapping[str, Any]) -> tuple[list[str], float]:
-    """Separation-oracle outputs: tensors and eigenvalues under the rule; the flag exactly; the
+    """Separation-oracle outputs: tensors and eigenvalues under the rule; the flags exactly; the
     eigenvector only where determined, with the floor divided by the eigenvalue gap (a perturbation
     of size delta turns the eigenvector by at most about delta / gap) and up to sign where its two
-    largest components are within that tolerance of each other (the sign rule is then a tie)."""
-    e_n, g_n = expected["nodes"], got.get("nodes")
-    if not isinstance(g_n, list) or len(g_n) != len(e_n):
-        return [f"{len(g_n) if isinstance(g_n, list) else 'no'} nodes, expected {len(e_n)}"], np.inf
+    largest components are within that tolerance of each other (the sign rule is then a tie);
+    criterion "stress": ``a_proj`` and ``stress_measure`` where the direction is determined
+    (:func:`_stress_fields`)."""
+    rtol, atol = check_tolerance(tolerance)
+    bad = _invalid("separation", got)
+    if bad:
+        return bad, np.inf
+    e_n, g_n = expected["nodes"], got["nodes"]
+    if len(g_n) != len(e_n):
+        return [f"{len(g_n)} nodes, expected {len(e_n)}"], np.inf
     if not e_n:
         return [], 0.0
-    rtol, atol = float(tolerance["rtol"]), tolerance.get("atol", {})
     problems, worst = [], 0.0
     for k in ("separation", "eigenvalues"):
-        p, r = compare_fields(_stack(e_n, k), _stack(g_n, k), k, rtol, float(atol.get(k, 0.0)), "node")
+        p, r = compare_fields(_stack(e_n, k), _stack(g_n, k), k, rtol, atol.get(k, 0.0), "node")
         problems += p
         worst = max(worst, r)
-    flags_e = [bool(n["direction_determined"]) for n in e_n]
-    flags_g = [bool(n.get("direction_determined")) for n in g_n]
-    diff = [i for i, (a, b) in enumerate(zip(flags_e, flags_g)) if a != b]
-    if diff:
-        problems.append(f"field 'direction_determined' node {diff[0]}: {flags_g[diff[0]]}, expected "
-                        f"{flags_e[diff[0]]}; {len(diff)} nodes differ")
+    for k in ("direction_determined", "stress_defined"):
+        if k not in e_n[0] and all(k not in g for g in g_n):
+            continue
+        diff = [i for i, (a, b) in enumerate(zip(e_n, g_n)) if a.get(k) is not b.get(k)]
+        if diff:
+            i = diff[0]
+            problems.append(f"field '{k}' node {i}: {g_n[i].get(k)}, expected {e_n[i].get(k)}; "
+                            f"{len(diff)} nodes differ")
     lam = _stack(e_n, "eigenvalues")
     scale = float(np.abs(_stack(e_n, "separation")).max())
+    flags = np.array([bool(n["direction_determined"]) for n in e_n])
+    gap = np.where(flags, lam[:, 2] - lam[:, 1], 1.0)
+    lam_tol = rtol * float(np.abs(lam).max()) + _entry(atol, "eigenvalues", len(e_n))
+    vec_tol = np.minimum(1.0, (rtol * scale + _entry(atol, "eigenvector", len(e_n))) / gap + rtol)
     vec_e, vec_g = _stack(e_n, "eigenvector"), _stack(g_n, "eigenvector")
-    for i in np.flatnonzero(flags_e):
-        gap = lam[i, 2] - lam[i, 1]
-        tol = min(1.0, (rtol * scale + float(atol.get("eigenvector", 0.0))) / gap + rtol)
-        d = float(np.abs(vec_g[i] - vec_e[i]).max())
-        top = np.sort(np.abs(vec_e[i]))
-        if top[2] - top[1] <= tol:
-            d = min(d, float(np.abs(vec_g[i] + vec_e[i]).max()))
-        worst = max(worst, d / tol)
-        if not d <= tol:
-            problems.append(f"field 'eigenvector' node {int(i)}: |diff| {d:.3g} > allowed {tol:.3g} "
-                            f"(gap {gap:.3g})")
-            break
+    d = np.abs(vec_g - vec_e).max(axis=1)
+    top = np.sort(np.abs(vec_e), axis=1)
+    tie = top[:, 2] - top[:, 1] <= vec_tol
+    d = np.where(tie, np.minimum(d, np.abs(vec_g + vec_e).max(axis=1)), d)
+    d = np.where(flags, d, 0.0)
+    worst = max(worst, float((d / vec_tol).max()))
+    bad_v = np.flatnonzero(~(d <= vec_tol))
+    if bad_v.size:
+        i = int(bad_v[0])
+        problems.append(f"field 'eigenvector' node {i}: |diff| {d[i]:.3g} > allowed {vec_tol[i]:.3g} "
+                        f"(gap {gap[i]:.3g}); {bad_v.size} differ")
+    if "a_proj" in e_n[0] or any("a_proj" in g for g in g_n):
+        p, r = _stress_fields(e_n, g_n, flags, lam, lam_tol, vec_tol, rtol, atol)
+        problems += p
+        worst = max(worst, r)
+    return problems, worst
+
+
+def _stress_fields(e_n: list[Mapping[str, Any]], g_n: list[Mapping[str, Any]], flags: np.ndarray, lam: np.ndarray,
+                   lam_tol: np.ndarray, vec_tol: np.ndarray, rtol: float,
+                   atol: Mapping[str, Any]) -> tuple[list[str], float]:
+    """``a_proj`` and ``stress_measure`` of criterion "stress", compared where the direction is determined
+    (elsewhere the normal is any vector of a plane, and so is the projected area).
+
+    ``a_proj = 1/2 sum_e |a_e . n|`` moves by at most ``A |dn|`` with ``A = 1/2 sum_e |a_e|`` (the
+    floor ``atol.a_proj`` per node, from the input) when the eigenvector moves by ``dn``: allowed
+    ``rtol a_proj + A vec_tol``. ``stress_measure = 3 l3 / a_proj``: its relative errors add, so the
+    allowed difference is ``3 lam_tol / a_proj + |stress_measure| (allowed_a / a_proj + rtol)``. A node with
+    ``stress_defined`` false (``a_proj = 0``) has ``stress_measure`` null on both sides.
+    """
+    for k in ("a_proj", "stress_measure", "stress_defined"):
+        if any(k not in n for n in e_n) or any(k not in n for n in g_n):
+            return [f"field '{k}' missing (criterion 'stress' outputs have it on every node)"], np.inf
+    ok = flags & np.array([bool(n["stress_defined"]) for n in e_n]) & np.array([bool(n["stress_defined"]) for n in g_n])
+    if not ok.any():
+        return [], 0.0
+    a_e = np.array([float(n["a_proj"]) for n in e_n])
+    a_g = np.array([float(n["a_proj"]) for n in g_n])
+    star = _entry(atol, "a_proj", len(e_n))
+    allowed_a = rtol * np.abs(a_e) + star * vec_tol
+    sm_e = np.array([float(n["stress_measure"]) if ok[i] else 0.0 for i, n in enumerate(e_n)])
+    sm_g = np.array([float(n["stress_measure"]) if ok[i] else 0.0 for i, n in enumerate(g_n)])
+    a_safe = np.where(ok, np.abs(a_e), 1.0)
+    allowed_s = 3 * lam_tol / a_safe + np.abs(sm_e) * (allowed_a / a_safe + rtol)
+    problems, worst = [], 0.0
+    for name, e, g, allowed in (("a_proj", a_e, a_g, allowed_a), ("stress_measure", sm_e, sm_g, allowed_s)):
+        d = np.where(ok, np.abs(g - e), 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(d == 0, 0.0, d / allowed)
+        worst = max(worst, float(np.nanmax(r)))
+        bad = np.flatnonzero(~(d <= allowed))
+        if bad.size:
+            i = int(bad[0])
+            problems.append(f"field '{name}' node {i}: |diff| {d[i]:.3g} > allowed {allowed[i]:.3g}; "
+                            f"{bad.size} differ")
     return problems, worst
 
 
 def compare_documents(oracle: str, expected: Mapping[str, Any], got: Mapping[str, Any],
                       tolerance: Mapping[str, Any]) -> tuple[list[str], float]:
-    """Dispatch on the oracle kind; returns (problems, largest drift as a fraction of the allowed)."""
+    """Dispatch on the oracle kind; returns (problems, largest drift as a fraction of the allowed).
+
+    ACTUAL (``got``) is validated against the oracle's output schema first: a malformed document is
+    one finding. A tolerance with a negative or non-finite number raises ``OracleInputError``.
+    """
     if oracle == "element":
         return compare_element(expected, got, tolerance)
     if oracle == "separation":
         return compare_separation(expected, got, tolerance)
     if oracle == "fracture":
-        return compare_fracture(expected, got, float(tolerance["rtol"]))
+        return compare_fracture(expected, got, check_tolerance(tolerance)[0])
     raise ValueError(f"unknown oracle kind {oracle!r}")
 
 
@@ -252,197 +371,6 @@ def guess_oracle(doc: Mapping[str, Any]) -> str:
     raise ValueError("not an oracle output (expected 'elements', 'nodes' or a fracture output)")
 
 
-# ---- fracture: canonical comparison ---------------------------------------------------------------
+# ---- fracture: canonical comparison (ductile/oracle/_fracture_compare.py) ----------------------------
 
-def _copy_side(doc: Mapping[str, Any]) -> np.ndarray:
-    """Per node: +1 the failing node, -1 its copy, 0 any other node."""
-    c = np.zeros(len(doc["points"]), dtype=np.int64)
-    c[int(doc["node"])] = 1
-    if doc.get("copy") is not None:
-        c[int(doc["copy"])] = -1
-    return c
-
-
-def _match_nodes(e: Mapping[str, Any], g: Mapping[str, Any], tol: float) -> np.ndarray:
-    """For every actual node the matching expected node (-1 if none), keyed by rest and world position
-    and copy side; nodes created on the same (matched) cut edge are paired even when their parameters
-    differ, so that the difference is reported as such."""
-    er, gr = np.asarray(e["points"], float), np.asarray(g["points"], float)
-    ex, gx = np.asarray(e["positions"], float), np.asarray(g["positions"], float)
-    ce, cg = _copy_side(e), _copy_side(g)
-    match = np.full(len(gr), -1, dtype=np.int64)
-    used = np.zeros(len(er), dtype=bool)
-    for j in range(len(gr)):
-        d = np.maximum(np.abs(er - gr[j]).max(axis=1), np.abs(ex - gx[j]).max(axis=1))
-        cand = np.flatnonzero((d <= tol) & (ce == cg[j]) & ~used)
-        if cand.size:
-            i = int(cand[np.argmin(d[cand])])
-            match[j] = i
-            used[i] = True
-    by_edge = {_edge_key(e, it, None)[0]: int(it["node"]) for it in e.get("edge_nodes", [])}
-    for it in g.get("edge_nodes", []):
-        q = int(it["node"])
-        i = by_edge.get(_edge_key(g, it, match)[0], -1)
-        if match[q] < 0 and i >= 0 and not used[i]:
-            match[q] = i
-            used[i] = True
-    return match
-
-
-def _unmatched(e: Mapping[str, Any], g: Mapping[str, Any], match: np.ndarray) -> list[str]:
-    er, gr = np.asarray(e["points"], float), np.asarray(g["points"], float)
-    used = np.zeros(len(er), dtype=bool)
-    used[match[match >= 0]] = True
-    ce = _copy_side(e)
-    problems = []
-    for i in np.flatnonzero(~used):
-        d = np.abs(gr - er[i]).max(axis=1)
-        k = int(np.argmin(d)) if len(d) else -1
-        near = f"; nearest actual node {k} at rest {gr[k].tolist()} ({d[k]:.3g} away)" if k >= 0 else ""
-        problems.append(f"expected node {int(i)} at rest {er[i].tolist()} (copy side {int(ce[i])}) has no "
-                        f"match{near}")
-    extra = np.flatnonzero(match < 0)
-    if extra.size:
-        problems.append(f"{extra.size} actual nodes match no expected node (first: {int(extra[0])} at rest "
-                        f"{gr[extra[0]].tolist()})")
-    return problems
-
-
-def _oriented(simplex: Iterable[int]) -> tuple[tuple[int, ...], int]:
-    """A simplex up to even permutations: (sorted nodes, parity of the permutation that sorts it)."""
-    s = list(simplex)
-    parity = 0
-    for i in range(len(s)):
-        for j in range(i + 1, len(s)):
-            parity ^= s[i] > s[j]
-    return tuple(sorted(s)), parity
-
-
-def _simplex_sets(doc: Mapping[str, Any], key: str, relabel: np.ndarray | None, side: bool) -> dict:
-    out: dict[tuple, int] = {}
-    sides = doc.get("element_side") if side else None
-    for i, s in enumerate(doc[key]):
-        nodes = [int(relabel[v]) if relabel is not None else int(v) for v in s]
-        k = _oriented(nodes) + ((int(sides[i]),) if sides is not None else ())
-        out[k] = out.get(k, 0) + 1
-    return out
-
-
-def _coords(e: Mapping[str, Any], g: Mapping[str, Any], match: np.ndarray, rtol: float) -> tuple[list[str], float]:
-    problems, worst = [], 0.0
-    ok = match >= 0
-    for k in ("points", "positions", "velocities"):
-        E = np.asarray(e[k], float)[np.where(ok, match, 0)]
-        G = np.where(ok[:, None], np.asarray(g[k], float), E)   # unmatched nodes are reported elsewhere
-        p, r = compare_fields(E, G, k, rtol, 0.0, "node (actual numbering)")
-        problems += p
-        worst = max(worst, r)
-    return problems, worst
-
-
-def _set_diff(name: str, e: dict, g: dict, fmt: Any) -> list[str]:
-    out = []
-    missing = [k for k in e if g.get(k, 0) < e[k]]
-    extra = [k for k in g if e.get(k, 0) < g[k]]
-    if missing:
-        out.append(f"{len(missing)} expected {name} missing in actual, e.g. {fmt(missing[0])}")
-    if extra:
-        out.append(f"{len(extra)} actual {name} not expected, e.g. {fmt(extra[0])}")
-    return out
-
-
-def compare_fracture(expected: Mapping[str, Any], got: Mapping[str, Any], rtol: float) -> tuple[list[str], float]:
-    """Canonical comparison of two fracture-oracle outputs (any node and element numbering).
-
-    1. ``status`` equal.
-    2. Nodes matched by rest position, world position (both within ``1e-9`` of
-       the largest rest coordinate: a loose key, the values are compared next)
-       and copy side (+1 failing node, -1 its copy, 0 other); every node must
-       match exactly one; then ``points``, ``positions``, ``velocities`` of
-       matched nodes under the tolerance rule.
-    3. Elements as a multiset of (oriented simplex up to even permutation,
-       side); crack faces as a multiset of oriented triangles up to rotation.
-    4. ``edge_nodes``: the same cut edges (by matched end nodes) with the same
-       parameter (measured from the end with the smaller rest position in
-       lexicographic order, so that the numbering does not matter) to ``rtol``.
-    5. ``invariants`` (crack area, volumes and masses per side) to ``rtol``.
-    """
-    problems: list[str] = []
-    if expected.get("status") != got.get("status"):
-        problems.append(f"status '{got.get('status')}', expected '{expected.get('status')}'")
-    for k in ("points", "positions", "velocities", "tets", "crack_faces", "node", "element_side"):
-        if k not in got:
-            return problems + [f"field '{k}' missing"], np.inf
-    scale = max(float(np.abs(np.asarray(expected["points"], float)).max()), 1e-300)
-    match = _match_nodes(expected, got, 1e-9 * scale)
-    p = _unmatched(expected, got, match)
-    problems += p
-    worst = 0.0 if not p else np.inf
-    p, r = _coords(expected, got, match, rtol)
-    problems += p
-    worst = max(worst, r)
-    if (match >= 0).all():
-        fmt_t = lambda k: f"nodes {list(k[0])} (expected numbering), side {k[2]}"  # noqa: E731
-        problems += _set_diff("elements", _simplex_sets(expected, "tets", None, True),
-                              _simplex_sets(got, "tets", match, True), fmt_t)
-        problems += _set_diff("crack faces", _simplex_sets(expected, "crack_faces", None, False),
-                              _simplex_sets(got, "crack_faces", match, False),
-                              lambda k: f"triangle {list(k[0])} (expected numbering)")
-    p, r = _edge_nodes(expected, got, match, rtol)
-    problems += p
-    worst = max(worst, r)
-    p, r = _invariants(expected, got, rtol)
-    problems += p
-    worst = max(worst, r)
-    return problems, worst
-
-
-def _edge_key(doc: Mapping[str, Any], item: Mapping[str, Any], relabel: np.ndarray | None) -> tuple:
-    a, b = (int(v) for v in item["edge"])
-    s = float(item["parameter"])
-    pts = np.asarray(doc["points"], float)
-    if tuple(pts[b]) < tuple(pts[a]):               # measure from the lexicographically smaller rest point
-        a, b, s = b, a, 1.0 - s
-    if relabel is not None:
-        a, b = int(relabel[a]), int(relabel[b])          # -1: an end node that matched nothing (reported)
-    return (a, b), s
-
-
-def _edge_nodes(e: Mapping[str, Any], g: Mapping[str, Any], match: np.ndarray, rtol: float) -> tuple[list[str], float]:
-    if "edge_nodes" not in g:
-        return ["field 'edge_nodes' missing"], np.inf
-    ee = dict(_edge_key(e, it, None) for it in e.get("edge_nodes", []))
-    gg = dict(_edge_key(g, it, match) for it in g["edge_nodes"])
-    problems, worst = [], 0.0
-    for k in sorted(set(ee) - set(gg)):
-        problems.append(f"no new node on edge {list(k)} (expected numbering; expected parameter {ee[k]:.6g})")
-    for k in sorted(set(gg) - set(ee)):
-        problems.append(f"unexpected new node on edge {list(k)} (expected numbering, parameter {gg[k]:.6g})")
-    for k in sorted(set(ee) & set(gg)):
-        d = abs(ee[k] - gg[k])
-        worst = max(worst, d / rtol)
-        if d > rtol:
-            problems.append(f"new node on edge {list(k)} (expected numbering) at parameter {gg[k]:.9g}, "
-                            f"expected {ee[k]:.9g}")
-    return problems, worst
-
-
-def _invariants(e: Mapping[str, Any], g: Mapping[str, Any], rtol: float) -> tuple[list[str], float]:
-    ie, ig = e.get("invariants"), g.get("invariants")
-    if ie is None:
-        return [], 0.0
-    if ig is None:
-        return ["field 'invariants' missing"], np.inf
-    problems, worst = [], 0.0
-    total_v, total_m = ie["volume"]["total"], ie["mass"]["total"]
-    for name, ref, a, b in [("crack_area", total_v ** (2 / 3), ie["crack_area"], ig.get("crack_area", np.nan))] + \
-            [(f"volume.{s}", total_v, ie["volume"][s], ig.get("volume", {}).get(s, np.nan))
-             for s in ("positive", "negative", "total")] + \
-            [(f"mass.{s}", total_m, ie["mass"][s], ig.get("mass", {}).get(s, np.nan))
-             for s in ("positive", "negative", "total")]:
-        allowed = rtol * max(abs(ref), abs(a), 1e-300)
-        d = abs(float(a) - float(b))
-        worst = max(worst, d / allowed)
-        if not d <= allowed:
-            problems.append(f"invariant {name}: {b:.12g}, expected {a:.12g}")
-    return problems, worst
+from ._fracture_compare import compare_fracture  # noqa: E402  (re-exported: the public name of this module)

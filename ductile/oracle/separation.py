@@ -171,17 +171,35 @@ def _a_proj(m: _Mesh) -> np.ndarray:
 
 
 def _stress_measure(m: _Mesh) -> np.ndarray:
-    """``stress_measure`` (criterion ``"stress"``): ``lambda_max / (c a_proj)``, c = 1/3 [Pa]."""
+    """``stress_measure`` (criterion ``"stress"``): ``lambda_max / (c a_proj)``, c = 1/3 [Pa]; NaN (written
+    as null) where ``a_proj = 0``: no area, no stress (the simulation's threshold ``c fracture_stress a_proj``
+    is then 0, so such a node fails exactly when ``lambda_max > 0``)."""
     from ..fracture.model import STRESS_CONSTANT
 
-    return m.values[:, 2] / (STRESS_CONSTANT * _a_proj(m))
+    a = _a_proj(m)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(a > 0, m.values[:, 2] / (STRESS_CONSTANT * np.where(a > 0, a, 1.0)), np.nan)
+
+
+def _stress_defined(m: _Mesh) -> np.ndarray:
+    """``stress_defined`` (criterion ``"stress"``): ``a_proj > 0``, i.e. ``stress_measure`` is a number."""
+    return _a_proj(m) > 0
 
 
 #: output field -> function of the parsed mesh (one per field)
 FIELDS = {"separation": _separation, "eigenvalues": _eigenvalues, "eigenvector": _eigenvector,
           "direction_determined": _determined}
 #: further fields of criterion "stress" (the force criterion's output stays as it is)
-STRESS_FIELDS = {"a_proj": _a_proj, "stress_measure": _stress_measure}
+STRESS_FIELDS = {"a_proj": _a_proj, "stress_measure": _stress_measure, "stress_defined": _stress_defined}
+
+
+def _value(c: np.ndarray, i: int) -> Any:
+    """Entry ``i`` of a column as JSON: booleans as booleans, NaN (an undefined stress_measure) as null."""
+    if c.dtype == bool:
+        return bool(c[i])
+    if c.ndim == 1 and not np.isfinite(c[i]):
+        return None
+    return c[i].tolist()
 
 
 def separation_oracle(data: Any) -> dict[str, Any]:
@@ -201,7 +219,8 @@ def separation_oracle(data: Any) -> dict[str, Any]:
     dict
         ``{"nodes": [{"separation", "eigenvalues", "eigenvector",
         "direction_determined"}, ...]}`` (one entry per node, in input order);
-        criterion ``"stress"`` adds ``a_proj`` [m^2] and ``stress_measure`` [Pa].
+        criterion ``"stress"`` adds ``a_proj`` [m^2], ``stress_measure`` [Pa] (null where ``a_proj = 0``)
+        and ``stress_defined`` (``a_proj > 0``).
 
     Raises
     ------
@@ -211,5 +230,4 @@ def separation_oracle(data: Any) -> dict[str, Any]:
     m = _mesh(data)
     fields = {**FIELDS, **STRESS_FIELDS} if m.criterion == "stress" else FIELDS
     cols = {name: fn(m) for name, fn in fields.items()}
-    return {"nodes": [{name: (bool(c[i]) if c.dtype == bool else c[i].tolist()) for name, c in cols.items()}
-                      for i in range(m.n)]}
+    return {"nodes": [{name: _value(c, i) for name, c in cols.items()} for i in range(m.n)]}

@@ -67,10 +67,14 @@ class Event:
                 for k in range(i + 1, 3):
                     edges.add((min(o[i], o[k]), max(o[i], o[k])))
 
-        def key(ab: tuple[int, int]) -> tuple:
-            ka, kb = (tuple(self.rest[j]) + tuple(self.x[j]) for j in ab)
+        def order(ab: tuple[int, int]) -> tuple:
+            ka, kb = (self.key(j) for j in ab)
             return (min(ka, kb), max(ka, kb), ab)
-        self.edges = sorted(edges, key=key)
+        self.edges = sorted(edges, key=order)
+
+    def key(self, j: int) -> tuple:
+        """A node's geometric key: rest then world coordinates (compared lexicographically)."""
+        return tuple(self.rest[j].tolist()) + tuple(self.x[j].tolist())
 
     def cuts(self) -> list[tuple[int, int, float]]:
         return [(a, b, self.d[a] / (self.d[a] - self.d[b])) for a, b in self.edges
@@ -120,8 +124,10 @@ class Event:
             if not bad:
                 return cuts, tets, parent
             for ci in sorted(bad):
-                a, b, s = cuts[ci]
-                self.sign[a if s <= 0.5 else b] = 0
+                a, b, _ = cuts[ci]
+                # near end: measured from the end with the smaller rest-then-world key, at most 1/2
+                p, q = (a, b) if self.key(a) <= self.key(b) else (b, a)
+                self.sign[p if self.d[p] / (self.d[p] - self.d[q]) <= 0.5 else q] = 0
 
     def sides(self, tets: dict[int, list[int]]) -> dict[int, int]:
         """Step 6: the side of every element at the failing node."""
