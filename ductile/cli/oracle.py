@@ -78,6 +78,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--rtol", type=float, default=None, help="relative tolerance, finite and >= 0 (default: the "
                    "golden file's, else 1e-12)")
     c.set_defaults(func=_compare)
+    f = kinds.add_parser("conform", help="run another implementation over every golden file and seeded "
+                         "generated cases; print a conformance report",
+                         description="Run COMMAND ORACLE (oracle input JSON on stdin, output JSON on stdout; "
+                                     "docs/oracle-conform.md) over every golden file and seeded generated "
+                                     "cases per oracle, compare each under the tolerance rule and print a "
+                                     "report. Exit 0: every must-pass case passes, 1: some fail, 2: bad usage.")
+    f.add_argument("--quick", action="store_true", help="a subset: 8 golden files and 2 generated cases "
+                   "per oracle")
+    f.add_argument("--generated", type=int, default=None, metavar="N",
+                   help="generated cases per oracle (default 8, 2 with --quick)")
+    f.add_argument("--seed", type=int, default=2026, help="seed of the generated cases (default 2026)")
+    f.add_argument("--timeout", type=float, default=120.0, help="seconds per case (default 120)")
+    f.add_argument("--json", metavar="FILE", help="also write the report as JSON to FILE")
+    f.add_argument("command", nargs=argparse.REMAINDER, metavar="-- COMMAND...",
+                   help="the implementation under test; ORACLE is appended as its last argument")
+    f.set_defaults(func=_conform)
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -164,3 +180,28 @@ def _compare(args: argparse.Namespace) -> int:
     print(f"{kind} outputs agree (largest difference {worst:.3g} of the allowed)")
     return 0
 
+
+def _conform(args: argparse.Namespace) -> int:
+    from ..oracle.conform import conform, report_json, report_lines
+
+    command = args.command[1:] if args.command[:1] == ["--"] else args.command
+    if not command:
+        print("ductile oracle conform: error: no COMMAND given (ductile oracle conform -- python my_oracle.py)",
+              file=sys.stderr)
+        return 2
+    if args.generated is not None and args.generated < 0 or not args.timeout > 0:
+        print("ductile oracle conform: error: --generated must be >= 0 and --timeout > 0", file=sys.stderr)
+        return 2
+    results = conform(command, quick=args.quick, generated=args.generated, seed=args.seed, timeout=args.timeout)
+    for line in report_lines(results, command):
+        print(line)
+    doc = report_json(results, command)
+    if args.json:
+        try:
+            with open(args.json, "w", encoding="utf-8") as fh:
+                json.dump(doc, fh, indent=1, allow_nan=False)
+                fh.write("\n")
+        except OSError as e:
+            print(f"ductile oracle conform: error: cannot write {args.json}: {e}", file=sys.stderr)
+            return 2
+    return 0 if doc["conforms"] else 1
