@@ -53,10 +53,10 @@ def test_elastic_parts_equal_exact_rationals(path):
     m = d["input"]["material"]
     rtol = d["tolerance"]["rtol"]
     plastic = any("plastic_strain" in e for e in d["input"]["elements"])
-    for e_in, e_out in zip(d["input"]["elements"], d["expected"]["elements"]):
+    for i, (e_in, e_out) in enumerate(zip(d["input"]["elements"], d["expected"]["elements"])):
         ex = element_exact(np.array(e_in["rest"]), np.array(e_in["position"]), m["lambda"], m["mu"])
-        # exactly computed volume, F and strain; rounding of ~1e-15 is far inside rtol plus the file's floors
-        atol = d["tolerance"]["atol"]
+        # exactly computed volume, F and strain; rounding of ~1e-15 is far inside rtol plus the element's floors
+        atol = {k: v[i] for k, v in d["tolerance"]["atol"].items()}
         assert abs(e_out["volume"] - ex["volume"]) <= rtol * ex["volume"]
         for k in ("F", "strain"):
             scale = max(np.abs(ex[k]).max(), 1.0 if k == "strain" else 0.0)
@@ -216,7 +216,7 @@ def test_check_reports_drift_beyond_the_tolerance(tmp_path):
         shutil.copy(p, tmp_path / p.name)
     d = _load(tmp_path / "element_uniaxial.json")
     e = d["expected"]["elements"][0]
-    e["stress"][0][0] += 10 * (d["tolerance"]["rtol"] * abs(e["stress"][0][0]) + d["tolerance"]["atol"]["stress"])
+    e["stress"][0][0] += 10 * (d["tolerance"]["rtol"] * abs(e["stress"][0][0]) + d["tolerance"]["atol"]["stress"][0])
     (tmp_path / "element_uniaxial.json").write_text(json.dumps(d))
     out = subprocess.run([sys.executable, "-m", "verification.golden.generate", "--check", "--dir", str(tmp_path)],
                          capture_output=True, text=True)

@@ -259,7 +259,7 @@ def test_compare_cli_on_element_and_separation_outputs(tmp_path, name, field):
     key = "elements" if golden["oracle"] == "element" else "nodes"
     tol = golden["tolerance"]
     theirs[key][0][field][0] = np.asarray(theirs[key][0][field][0], float).ravel()[0] + 1e3 * (
-        tol["atol"][field] + tol["rtol"]) if field == "eigenvalues" else \
-        (np.asarray(theirs[key][0][field][0]) + 1e3 * tol["atol"][field] + 1.0).tolist()
+        tol["atol"][field][0] + tol["rtol"]) if field == "eigenvalues" else \
+        (np.asarray(theirs[key][0][field][0]) + 1e3 * tol["atol"][field][0] + 1.0).tolist()
     out = _compare_cli(tmp_path, golden, theirs)
     assert out.returncode == 1 and f"field '{field}'" in out.stdout, out.stdout + out.stderr

@@ -34,10 +34,10 @@ def test_independent_implementation_conforms(tmp_path):
 def test_broken_implementation_fails_naming_the_field():
     results = conform([*RUN, "--broken"], quick=True, generated=1)
     failed = [r for r in results if r.passed is False]
-    # every element case fails (forces 1 % off: >> rtol 1e-12 and the floors), nothing else does;
-    # not yet the far sliver, whose whole-file force floor is 0.6 % of its forces (tightened next)
+    # every element case fails (forces 1 % off: >> rtol, 1.2e-6 for the far sliver, and the floors),
+    # nothing else does
     assert failed and {r.oracle for r in failed} == {"element"}
-    assert all(r.oracle != "element" or r.passed is False for r in results if r.case != "element_sliver_far.json")
+    assert all(r.oracle != "element" or r.passed is False for r in results)
     assert all("field 'forces'" in r.first_failure and r.tier == "must-pass" for r in failed)
     assert all(r.worst > 1 for r in failed)
 

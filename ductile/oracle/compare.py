@@ -34,9 +34,12 @@ ELEMENT_FIELDS = ["volume", "beta", "F", "strain", "strain_rate", "plastic_strai
 DEFAULT_RTOL = 1e-12
 
 
+_PAIRS = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+
+
 def _edge_max(a: np.ndarray) -> np.ndarray:
-    """Largest |entry| of the edge vectors ``a_i - a_1`` of each element ((m, 4, 3) -> (m,))."""
-    return np.abs(a[:, 1:] - a[:, :1]).max(axis=(1, 2))
+    """Largest |component| of the six edge vectors of each element ((m, 4, 3) -> (m,)): numbering-free."""
+    return np.abs(a[:, _PAIRS[:, 1]] - a[:, _PAIRS[:, 0]]).max(axis=(1, 2))
 
 
 #: The relative accuracy the floors assume for each term (the tolerance of a well-conditioned
@@ -44,55 +47,110 @@ def _edge_max(a: np.ndarray) -> np.ndarray:
 FLOOR_RTOL = 1e-12
 #: float64 unit roundoff
 EPS = 2.0 ** -52
+#: inv(Dm) is accurate to about ``CONDITION_FACTOR * eps * kappa`` relative (LAPACK's bound for a 3x3
+#: inverse is a small multiple of ``n eps cond``; 10 covers it with room)
+CONDITION_FACTOR = 10.0
 
 
-def element_floors(inp: Mapping[str, Any], expected: Mapping[str, Any], r: float = FLOOR_RTOL) -> dict[str, float]:
-    """Absolute floors ``atol_k`` of the element oracle's fields (maxima over the file's elements).
+def _shape_terms(rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per element ``(|B|, kappa, vol)``: the largest |entry| of the shape gradients (all four rows),
+    ``kappa = 3 |Dm|_edges |B|`` (a condition number of the edge matrix, numbering-free) and the volume."""
+    Dm = rest[:, 1:] - rest[:, :1]
+    inv = np.linalg.inv(np.swapaxes(Dm, 1, 2))          # rows: gradients of nodes 2-4 (docs/method.md §4.2)
+    B = np.concatenate([-inv.sum(axis=1, keepdims=True), inv], axis=1)
+    b = np.abs(B).max(axis=(1, 2))
+    return b, 3 * _edge_max(rest) * b, np.abs(np.linalg.det(Dm)) / 6.0
+
+
+def element_rtol(inp: Mapping[str, Any], expected: Mapping[str, Any], floor: float = DEFAULT_RTOL) -> float:
+    """The relative tolerance the element fields need: ``max(floor, max_e CONDITION_FACTOR eps kappa_e
+    T_F(e) / |F_e|)``, two significant digits, rounded up.
+
+    ``F = Ds inv(Dm)`` sums terms of size ``T_F = 3 |Ds| |B|``; ``inv(Dm)`` is accurate to about
+    ``eps kappa`` relative, so ``F`` (and every field computed from it: strains, stresses, forces) to
+    about ``eps kappa T_F / |F|`` relative. That is ~1e-14 for a well-shaped element and 1e-6 for the
+    1e4 sliver (whose ``F`` sums terms 3e4 times its size): a file's stated rtol is what decides, its
+    floors carry only the rounding of the terms. Elements with ``F = 0`` (collapsed) are skipped: their
+    ``F`` is exact.
+    """
+    els = inp["elements"]
+    if not els:
+        return floor
+    rest = np.array([e["rest"] for e in els], dtype=float)
+    pos = np.array([e["position"] for e in els], dtype=float)
+    F = np.array([np.abs(np.asarray(o["F"], dtype=float)).max() for o in expected["elements"]])
+    b, kappa, _ = _shape_terms(rest)
+    tF = 3 * _edge_max(pos) * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(F > 0, CONDITION_FACTOR * EPS * kappa * tF / np.where(F > 0, F, 1.0), 0.0)
+    return _round_up(max(floor, float(r.max(initial=0.0))))
+
+
+def shape_rtol(inp: Mapping[str, Any], floor: float = DEFAULT_RTOL) -> float:
+    """The relative tolerance of ``volume`` and ``beta``, which come from ``Dm`` and ``inv(Dm)`` directly
+    (no cancellation against the positions): ``max(floor, CONDITION_FACTOR eps max_e kappa_e)``. A beta
+    from a direct inverse of the 4x4 matrix ``[[m1..m4], [1 1 1 1]]`` loses the distance from the origin
+    in edge lengths on top (``element_sliver_far.json``: 7e4), which this keeps visible."""
+    els = inp["elements"]
+    if not els:
+        return floor
+    _, kappa, _ = _shape_terms(np.array([e["rest"] for e in els], dtype=float))
+    return _round_up(max(floor, CONDITION_FACTOR * EPS * float(kappa.max())))
+
+
+def _round_up(x: float) -> float:
+    """``x`` to two significant digits, rounded up (a stated tolerance is never below what it covers)."""
+    if x <= 0 or not np.isfinite(x):
+        return x
+    e = int(np.floor(np.log10(x)))
+    return float(np.ceil(round(x / 10.0 ** (e - 1), 9)) * 10.0 ** (e - 1))
+
+
+def element_floors(inp: Mapping[str, Any], expected: Mapping[str, Any], r: float = FLOOR_RTOL) -> dict[str, Any]:
+    """Absolute floors ``atol_k`` of the element oracle's fields, one per element (lists).
 
     With ``|.|`` the largest |entry|, ``Ds``, ``Dv`` the world edge vectors of
-    positions and velocities, ``B`` the shape gradients, ``kappa = 3 |Dm| |B|``,
-    ``r_B = r + 100 eps kappa`` (``eps = 2^-52``: ``inv(Dm)`` is accurate to
-    about ``eps kappa`` relative, so every term that contains ``B`` carries
-    that error), and the magnitudes ``F = |F|``, ``S = |stress|`` of the
-    expected output:
+    positions and velocities (all six edges), ``B`` the shape gradients (all four rows) and the
+    magnitudes ``F = |F|``, ``S = |stress|`` of the expected output, per element:
 
     ==================  ===========================================================
-    ``F``               ``a_F = r_B T_F``, ``T_F = 3 |Ds| |B|`` (terms of ``Ds inv(Dm)``)
+    ``F``               ``a_F = r T_F``, ``T_F = 3 |Ds| |B|`` (terms of ``Ds inv(Dm)``)
     strains             ``a_e = r (3 F^2 + 1) + 6 F a_F`` (terms of ``F^T F - I``, plus F's error)
-    ``strain_rate``     ``a_n = 6 (F a_Fd + T_Fd a_F) + 6 r F T_Fd``, ``T_Fd = 3 |Dv| |B|``, ``a_Fd = r_B T_Fd``
+    ``strain_rate``     ``a_n = 6 (F a_Fd + T_Fd a_F) + 6 r F T_Fd``, ``T_Fd = 3 |Dv| |B|``, ``a_Fd = r T_Fd``
     stresses            ``a_s = (3 lambda + 2 mu) a_e + (3 phi + 2 psi) a_n + r S``
-    forces              ``a_f = 9/2 vol |B| (a_F S + F a_s + F S r_B)``
+    forces              ``a_f = 9/2 vol |B| (a_F S + F a_s + F S r)``
     volume, beta        0 (they never vanish: the relative part suffices)
     ==================  ===========================================================
 
     Each line is the first-order error of a sum of products whose factors carry
     the errors of the lines above; ``r`` is the relative accuracy of one
     term (``FLOOR_RTOL``). A field that vanishes (strain under rigid motion) is
-    so compared with the rounding of its terms instead of with zero.
+    so compared with the rounding of its terms instead of with zero. The loss
+    of accuracy of an ill-conditioned ``Dm`` is not in the floors but in the
+    file's rtol (:func:`element_rtol`), so that the stated rtol is what decides.
     """
     els = inp["elements"]
     if not els:
-        return {k: 0.0 for k in ELEMENT_FIELDS}
+        return {k: [] for k in ELEMENT_FIELDS}
     rest = np.array([e["rest"] for e in els], dtype=float)
     pos = np.array([e["position"] for e in els], dtype=float)
     vel = np.array([e["velocity"] for e in els], dtype=float)
     out = expected["elements"]
     F = np.array([np.abs(np.asarray(o["F"], dtype=float)).max() for o in out])
     S = np.array([np.abs(np.asarray(o["stress"], dtype=float)).max() for o in out])
-    A = _floor_arrays(rest, pos, vel, F, S, inp["material"], r)
-    return {k: float(A[k].max()) if np.ndim(A[k]) else float(A[k]) for k in ELEMENT_FIELDS}
+    A = _floor_arrays(rest, pos, vel, F, S, inp["material"], r, conditioning=False)
+    return {k: (np.broadcast_to(A[k], (len(els),)).astype(float).tolist()) for k in ELEMENT_FIELDS}
 
 
 def _floor_arrays(rest: np.ndarray, pos: np.ndarray, vel: np.ndarray, F: np.ndarray, S: np.ndarray,
-                  m: Mapping[str, Any], r: float) -> dict[str, Any]:
-    """Per-element floors of :func:`element_floors` ((m,) arrays)."""
-    Dm = rest[:, 1:] - rest[:, :1]
-    b = np.abs(np.linalg.inv(Dm)).max(axis=(1, 2))     # the rows 2-4 of B are the columns of inv(Dm)
-    vol = np.abs(np.linalg.det(Dm)) / 6.0
-    kappa = 3 * np.abs(Dm).max(axis=(1, 2)) * b
+                  m: Mapping[str, Any], r: float, conditioning: bool = True) -> dict[str, Any]:
+    """Per-element floors of :func:`element_floors` ((m,) arrays); with ``conditioning`` every term that
+    contains ``B`` also carries ``CONDITION_FACTOR eps kappa`` (the separation floors, whose files state
+    no conditioning rtol)."""
+    b, kappa, vol = _shape_terms(rest)
     lam, mu, phi, psi = (float(m.get(k, 0.0)) for k in ("lambda", "mu", "phi", "psi"))
     tF, tFd = 3 * _edge_max(pos) * b, 3 * _edge_max(vel) * b
-    rB = r + 100 * EPS * kappa
+    rB = r + (CONDITION_FACTOR * EPS * kappa if conditioning else 0.0)
     aF, aFd = rB * tF, rB * tFd
     ae = r * (3 * F ** 2 + 1) + 6 * F * aF
     an = 6 * (F * aFd + tFd * aF) + 6 * r * F * tFd
@@ -105,16 +163,17 @@ def _floor_arrays(rest: np.ndarray, pos: np.ndarray, vel: np.ndarray, F: np.ndar
     return A
 
 
-def separation_floors(inp: Mapping[str, Any], r: float = FLOOR_RTOL) -> dict[str, float]:
-    """Absolute floors of the separation oracle's fields.
+def separation_floors(inp: Mapping[str, Any], r: float = FLOOR_RTOL) -> dict[str, Any]:
+    """Absolute floors of the separation oracle's fields, one per node (lists).
 
     ``zeta`` is half a sum of four terms ``m(.)`` per node, each of norm at most
     the sum over the node's elements of ``|f|``, and ``m`` changes by at most
     twice the change of its argument; so with ``a_f(e)`` the force floor of
-    element ``e`` (:func:`element_floors`) and ``T = sum_e (|f+_e| + |f-_e|)``
-    at the node, ``atol = max over nodes (4 sum_e a_f(e) + r T)``. The
-    eigenvalues share it; the eigenvector's floor is per node (see
-    :func:`compare_separation`): ``atol / gap``.
+    element ``e`` (:func:`element_floors`, with the conditioning term) and
+    ``T = sum_e (|f+_e| + |f-_e|)`` at the node, ``atol = 4 sum_e a_f(e) + r T``
+    at that node. The eigenvalues share it; the eigenvector's is divided by the
+    node's gap in :func:`compare_separation`; ``a_proj`` (criterion "stress")
+    has ``1/2 sum_e |a_e|`` (:func:`star_face_areas`).
     """
     from .separation import _element_state, _parse
 
@@ -127,7 +186,7 @@ def separation_floors(inp: Mapping[str, Any], r: float = FLOOR_RTOL) -> dict[str
     S = np.abs(es.stress).max(axis=(1, 2))
     af = _floor_arrays(pts[tets], x[tets], v[tets], F, S, inp["material"], r)["forces"]
     a_node = np.bincount(tets.ravel(), weights=np.repeat(af, 4), minlength=len(pts))
-    a = float((4 * a_node + r * t_node).max(initial=0.0))
+    a = (4 * a_node + r * t_node).tolist()
     out: dict[str, Any] = {"separation": a, "eigenvalues": a, "eigenvector": a}
     if inp.get("criterion") == "stress":
         out["a_proj"] = star_face_areas(x, tets, len(pts)).tolist()
@@ -146,10 +205,18 @@ def star_face_areas(x: np.ndarray, tets: np.ndarray, n: int) -> np.ndarray:
 
 def default_tolerance(oracle: str, inp: Mapping[str, Any] | None, expected: Mapping[str, Any] | None,
                       rtol: float = DEFAULT_RTOL) -> dict[str, Any]:
-    """``{"rtol": rtol, "atol": {field: floor}}`` for an input of ``oracle`` (no floors without input)."""
+    """``{"rtol": rtol, "atol": {field: [floor per element or node]}}`` for an input of ``oracle`` (no floors
+    without input). For the element oracle ``rtol`` is raised to :func:`element_rtol` where the
+    conditioning of an element needs it."""
     atol: dict[str, float] = {}
     if inp is not None and expected is not None and oracle == "element":
         atol = element_floors(inp, expected)
+        raised = max(rtol, element_rtol(inp, expected))
+        if raised > rtol:
+            # volume and beta keep the accuracy of inv(Dm) itself (shape_rtol), the rest takes the raised one
+            sr = max(rtol, shape_rtol(inp))
+            rtol, by_field = raised, {"volume": sr, "beta": sr}
+            return {"rtol": rtol, "rtol_fields": by_field, "atol": atol}
     elif inp is not None and oracle == "separation":
         atol = separation_floors(inp)
     return {"rtol": rtol, "atol": atol}
@@ -216,6 +283,9 @@ def check_tolerance(tolerance: Any, where: str = "tolerance") -> tuple[float, di
             raise OracleInputError(f"{where}.atol.{k}: expected a number or a list of numbers") from None
         if isinstance(v, bool) or arr.ndim > 1 or not (np.isfinite(arr).all() and (arr >= 0).all()):
             raise OracleInputError(f"{where}.atol.{k}: floors must be finite numbers >= 0")
+    for k, v in (tolerance.get("rtol_fields") or {}).items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v >= 0):
+            raise OracleInputError(f"{where}.rtol_fields.{k}: must be a finite number >= 0, got {v!r}")
     return float(rtol), dict(atol)
 
 
@@ -232,13 +302,14 @@ def compare_element(expected: Mapping[str, Any], got: Mapping[str, Any],
     if not e_els:
         return [], 0.0
     problems, worst = [], 0.0
+    by_field = tolerance.get("rtol_fields") or {}
     for k in ELEMENT_FIELDS:
         E, G = _stack(e_els, k), _stack(g_els, k)
         parts = [(k, E, G)]
         if k == "beta":
             parts = [("beta[:, 0:3]", E[..., :3], G[..., :3]), ("beta[:, 3]", E[..., 3], G[..., 3])]
         for name, e, g in parts:
-            p, r = compare_fields(e, g, name, rtol, atol.get(k, 0.0))
+            p, r = compare_fields(e, g, name, float(by_field.get(k, rtol)), atol.get(k, 0.0))
             problems += p
             worst = max(worst, r)
     return problems, worst

@@ -215,8 +215,8 @@ def coverage_cases(rng: np.random.Generator) -> dict[str, tuple[str, dict[str, A
     kappa = float(np.linalg.cond(el.edge_matrix(far_r[None])[0]))
     c["sliver_far"] = ("the 1e4 sliver rotated and translated about 7e4 edge lengths from the origin, stretched "
                        "20%: the edge-matrix form loses log10 cond(Dm) digits, a direct inverse of the 4x4 "
-                       "[[m1..m4], [1 1 1 1]] about log10(7e4) more, so this case separates the two (rtol = "
-                       "100 eps cond(Dm))",
+                       "[[m1..m4], [1 1 1 1]] about log10(7e4) more, so this case separates the two (rtol: "
+                       "ductile.oracle.compare.element_rtol, 10 eps kappa T_F / |F|)",
                        {"material": _mat(1.0e4, 2.0e4),
                         "elements": _elements(far[None], far_pos[None], np.zeros((1, 4, 3)))},
                        float(f"{100 * EPS * kappa:.2g}"))
@@ -240,13 +240,19 @@ TOLERANCE_RULE = ("per field k: |got - expected| <= rtol * S_k + atol[k] entry b
 def _tolerance(oracle: str, inp: dict[str, Any], expected: dict[str, Any], rtol: float,
                reason: str) -> dict[str, Any]:
     tol = default_tolerance(oracle, inp, expected, rtol)
-    return {"rtol": rtol, "atol": tol["atol"], "rule": TOLERANCE_RULE, "reason": reason}
+    by_field = {"rtol_fields": tol["rtol_fields"]} if "rtol_fields" in tol else {}
+    return {"rtol": tol["rtol"], **by_field, "atol": tol["atol"], "rule": TOLERANCE_RULE, "reason": reason}
+
+
+#: the rtol each element or separation case states at least (element_rtol may raise it)
+_LOWER_RTOL: dict[str, float] = {}
 
 
 def element_docs() -> dict[str, dict[str, Any]]:
     """The element-oracle golden documents."""
     docs = {}
     for name, (desc, inp, rtol) in cases().items():
+        _LOWER_RTOL[f"element_{name}.json"] = rtol
         docs[f"element_{name}.json"] = {
             "oracle": "element",
             "description": desc,
@@ -522,9 +528,11 @@ def trace_docs() -> dict[str, dict[str, Any]]:
                        f"decision (eigenvalue vs toughness, processing order, normal direction): {gap:.3g}",
         "produced_by": f"verification/golden/generate.py from ductile {__version__} "
                        "(verification.golden.generate.trace_cube, ductile.simulation.Simulation)",
-        "tolerance": {"rtol": 1e-9, "atol": {},
-                      "rule": "x, v, largest_eigenvalues: max |diff| <= rtol * max |expected| per step; counts, "
-                              "tets and events (kind, node, status) exactly",
+        "tolerance": {"rtol": 1e-9, "atol": {"largest_eigenvalues": trace_eigenvalue_floor(inp)},
+                      "rule": "x, v: max |diff| <= rtol * max |expected| per step; largest_eigenvalues: max |diff| "
+                              "<= rtol * max |expected| + atol per step (atol: the separation floor of the initial "
+                              "mesh at rest, docs/oracle-tolerance.md); counts, tets and events (kind, node, "
+                              "status) exactly",
                       "reason": "rounding differences grow through the steps; every decision of the trace is at "
                                 f"least {gap:.2g} (relative) away from a tie, far above rounding"},
         "input": inp,
@@ -532,8 +540,22 @@ def trace_docs() -> dict[str, dict[str, Any]]:
     }}
 
 
-def compare_trace(expected: dict[str, Any], got: dict[str, Any], rtol: float) -> list[str]:
-    """Differences between two traces beyond the tolerance."""
+def trace_eigenvalue_floor(inp: dict[str, Any]) -> float:
+    """The absolute floor of the trace's largest eigenvalues: the largest per-node separation floor
+    (``ductile.oracle.compare.separation_floors``) of the initial mesh at rest, i.e. the rounding of
+    the eigenvalues of a state without strain (step 1's eigenvalues are that rounding, ~1e-12 N); two
+    significant digits, rounded up."""
+    from ductile.oracle.compare import separation_floors
+
+    mat = {k: v for k, v in inp["material"].items() if k not in ("name", "sources")}
+    a = max(separation_floors({"points": inp["points"], "tets": inp["initial_tets"], "material": mat})["eigenvalues"])
+    e = int(np.floor(np.log10(a)))
+    return float(np.ceil(a / 10.0 ** (e - 1)) * 10.0 ** (e - 1))
+
+
+def compare_trace(expected: dict[str, Any], got: dict[str, Any], rtol: float,
+                  atol: dict[str, float] | None = None) -> list[str]:
+    """Differences between two traces beyond the tolerance (``atol``: absolute floors per field)."""
     problems = []
     if len(expected["steps"]) != len(got["steps"]):
         return ["different number of steps"]
@@ -547,7 +569,7 @@ def compare_trace(expected: dict[str, Any], got: dict[str, Any], rtol: float) ->
             E, G = np.asarray(e[k], float), np.asarray(g.get(k, []), float)
             if E.shape != G.shape:
                 problems.append(f"step {e['step']}: '{k}' has shape {G.shape}, expected {E.shape}")
-            elif E.size and np.abs(E - G).max() > rtol * np.abs(E).max():
+            elif E.size and not np.abs(E - G).max() <= rtol * np.abs(E).max() + (atol or {}).get(k, 0.0):
                 problems.append(f"step {e['step']}: '{k}' max |diff| {np.abs(E - G).max():.3g}")
         key = lambda evs: [(x.get("kind"), x.get("node"), x.get("status")) for x in evs]  # noqa: E731
         if key(e["events"]) != key(g["events"]):
@@ -566,16 +588,47 @@ def drift(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], float]:
     tol = old["tolerance"]
     if new["oracle"] in ("element", "separation", "fracture"):
         return compare_documents(new["oracle"], old["expected"], new["expected"], tol)
-    problems = compare_trace(old["expected"], new["expected"], tol["rtol"])
+    problems = compare_trace(old["expected"], new["expected"], tol["rtol"], tol.get("atol"))
     return problems, (np.inf if problems else 0.0)
 
 
+def retolerance(directory: Path = HERE) -> list[str]:
+    """Rewrite only the ``tolerance`` (and ``description``) of every committed golden file, from its
+    committed ``input`` and ``expected`` (which stay byte for byte what they are): the floors and rtol of
+    the current rule.
+    Returns the names of the files whose tolerance changed."""
+    docs = generate()
+    changed = []
+    for fname, new in docs.items():
+        path = directory / fname
+        old = json.loads(path.read_text())
+        if new["oracle"] in ("element", "separation"):
+            tol = _tolerance(new["oracle"], old["input"], old["expected"], _LOWER_RTOL.get(fname, 1e-12),
+                             new["tolerance"]["reason"])
+        elif new["oracle"] == "trace":
+            tol = {**new["tolerance"], "atol": {"largest_eigenvalues": trace_eigenvalue_floor(old["input"])}}
+        else:
+            tol = new["tolerance"]
+        if tol != old["tolerance"] or new["description"] != old["description"]:
+            old["tolerance"] = tol
+            old["description"] = new["description"]     # words about the tolerance are kept true
+            path.write_text(json.dumps(old, indent=1) + "\n")
+            changed.append(fname)
+    return changed
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Write (or ``--check``) the golden files."""
+    """Write (or ``--check``, or ``--tolerances-only``) the golden files."""
     p = argparse.ArgumentParser(prog="python -m verification.golden.generate")
     p.add_argument("--check", action="store_true", help="compare with the committed files instead of writing")
+    p.add_argument("--tolerances-only", action="store_true",
+                   help="rewrite only the tolerance of each committed file (input and expected unchanged)")
     p.add_argument("--dir", default=str(HERE))
     a = p.parse_args(argv)
+    if a.tolerances_only:
+        for fname in retolerance(Path(a.dir)):
+            print(f"tolerance rewritten: {fname}")
+        return 0
     bad, worst, worst_file = 0, 0.0, ""
     docs = generate()
     for fname, doc in docs.items():
