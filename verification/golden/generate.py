@@ -293,8 +293,9 @@ def separation_cases() -> dict[str, tuple[str, dict[str, Any], float]]:
                         {"material": _mat(1.0e4, 2.0e4), "points": _r(P).tolist(),
                          "positions": _r(P @ R.T + [3.0, -1.0, 2.0]).tolist(), "tets": cube.tets.tolist()},
                         1e-12)
-    c["cube5_uniaxial"] = ("the 5-tet cube under a uniform 1.2x stretch along z: equal eigenvalues at the "
-                           "corners make some directions undetermined (flag false)",
+    c["cube5_uniaxial"] = ("the 5-tet cube under a uniform 1.2x stretch along z: the four corners of one element "
+                           "only (nodes 1, 2, 4, 7) have zeta = 0 (one element: m(F) = m(f)), so no direction "
+                           "(flag false, not a tie of nonzero eigenvalues); the other four a determined one",
                            {"material": _mat(1.0e4, 2.0e4), "points": _r(P).tolist(),
                             "positions": _r(P * [1.0, 1.0, 1.2]).tolist(), "tets": cube.tets.tolist()}, 1e-12)
     m = read_mesh(MESHES / "cube_coarse.msh")
@@ -396,7 +397,8 @@ def fracture_cases() -> dict[str, tuple[str, dict[str, Any], float]]:
                                     {**base, "snap": 0.0, "min_quality": 0.05}, 1e-12)
     c["one_tet_quality_bound"] = ("one tet, cuts at edge parameters 0.625 and 0.833 (outside snap 0.1), quality "
                                   "bound 0.1: a final element of the two-bisection plan has quality below 0.1, "
-                                  "so the near end (node 3, s > 1/2) of that cut's edge is snapped: 2 tets, not 3",
+                                  "so the near end of that cut's edge (1,2) is snapped: node 2 (the cut lies 1/6 of the edge "
+                                  "from it): 2 tets, not 3",
                                   {"points": TET1, "tets": [[0, 1, 2, 3]], "node": 0, "normal": [1.0, -0.2, -0.6],
                                    "snap": 0.1, "min_quality": 0.1}, 1e-12)
     c["one_tet_negative_orientation"] = ("one_tet_two_cuts with the element given in negative orientation "
@@ -520,9 +522,12 @@ def trace_docs() -> dict[str, dict[str, Any]]:
         "oracle": "trace",
         "description": "the thesis' 5-tet cube (edge 0.1 m, nodes i + 2j + 4k at (i, j, k) * 0.1) with its rest "
                        f"positions perturbed by up to {TRACE_PERTURBATION} m (seed {TRACE_SEED}), every corner "
-                       f"driven at velocity {EXPANSION_RATE} * (corner - centre) [m/s] (input.driven_velocities; "
-                       "copies of a driven node stay driven), demo_brittle material with toughness "
-                       f"{TOUGHNESS} N, viscosity on, fracture on (snap 0.1, quality bound 0.01, fragment pass), "
+                       f"driven at the prescribed velocity {EXPANSION_RATE} * (corner - centre) [m/s], centre the mean "
+                       "of the perturbed rest points, imposed after each kick (input.driven_velocities holds the "
+                       "velocities before step 1: zeros, the initial velocity; copies of a driven node stay driven), "
+                       f"demo_brittle material with toughness {TOUGHNESS} N, viscosity on, fracture on (snap 0.1, "
+                       f"quality bound 0.01, min_size {sim.model.min_size:g}, fragment pass; after a step's events "
+                       "the forces are evaluated again on the split mesh before the kick), "
                        "semi-implicit Euler at the default stable step; state after each step and the largest "
                        "separation eigenvalue of every node at that step's detection. Smallest relative gap of any "
                        f"decision (eigenvalue vs toughness, processing order, normal direction): {gap:.3g}",
