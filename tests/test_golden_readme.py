@@ -41,3 +41,19 @@ def test_every_file_is_listed_once_with_its_counts():
     for oracle in ("element", "separation", "fracture"):
         n = sum(d["oracle"] == oracle for d in FILES.values())
         assert f"`ductile oracle {oracle}`" in TEXT and re.search(rf"{oracle}`\)[^\n]*: {n} files", TEXT), oracle
+
+
+def test_trace_input_states_what_drives_it():
+    """The driven velocities are in the input: rate * (corner - centre), centre the mean rest point
+    (the description's rule, recomputed here from the rest points); the initial velocity is zero."""
+    from ductile_verification.cases.thesis import EXPANSION_RATE
+
+    inp = FILES["trace_thesis_cube.json"]["input"]
+    import numpy as np
+
+    P = np.asarray(inp["points"])
+    want = EXPANSION_RATE * (P - P.mean(axis=0))
+    got = np.array([inp["prescribed_velocities"][str(i)] for i in range(len(P))])
+    assert np.abs(got - want).max() <= 1e-15 * np.abs(want).max() * 10    # one subtraction, one product
+    assert np.all(np.asarray(list(inp["driven_velocities"].values())) == 0.0)
+    assert set(inp["fracture"]) == {"snap", "min_quality", "min_size"}

@@ -1,5 +1,6 @@
 """Golden files before and after a rewrite: every key but ``tolerance`` (and the ``description`` of the
-files named) must be identical; the tolerance changes are listed.
+files named) must be identical, except an ``input`` that only gained keys; the tolerance changes are
+listed.
 
 Usage::
 
@@ -12,6 +13,8 @@ import json
 import sys
 from pathlib import Path
 
+from ductile_verification.golden.generate import _contains  # noqa: E402
+
 old_dir, new_dir = Path(sys.argv[1]), Path(sys.argv[2])
 allowed_desc = set(sys.argv[3:])
 bad = 0
@@ -20,7 +23,9 @@ for p in sorted(new_dir.glob("*.json")):
     for k in sorted(set(a) | set(b)):
         if k == "tolerance" or (k == "description" and p.name in allowed_desc):
             continue
-        if a.get(k) != b.get(k):
+        if k == "input" and a.get(k) != b.get(k) and _contains(a.get(k), b.get(k)):
+            print(f"{p.name}: 'input' gained keys (no value changed)")
+        elif a.get(k) != b.get(k):
             bad += 1
             print(f"{p.name}: '{k}' changed")
     if a["tolerance"] != b["tolerance"]:

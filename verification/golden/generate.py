@@ -488,7 +488,10 @@ def _run_trace() -> tuple[Any, dict[str, Any], list[dict[str, Any]], list[np.nda
     inp = {"points": sim.state.rest.tolist(), "initial_tets": sim.state.tets.tolist(),
            "driven_velocities": {str(i): v.tolist() for i, v in enumerate(sim.state.v)},
            "material": sim.material.to_json(), "integrator": sim.integrator, "steps": TRACE_STEPS,
-           "fracture": {"snap": sim.model.snap, "min_quality": sim.model.min_quality}}
+           "fracture": {"snap": sim.model.snap, "min_quality": sim.model.min_quality, "min_size": sim.model.min_size},
+           # the velocity each corner is driven at (imposed after every kick; copies of a driven node stay
+           # driven): driven_velocities above are the velocities before step 1, zeros
+           "prescribed_velocities": {str(i): [float(x) for x in c.value] for i, c in enumerate(sim.conditions)}}
     records: list[np.ndarray] = []
     detect = sim.model.detect
 
@@ -597,10 +600,22 @@ def drift(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], float]:
     return problems, (np.inf if problems else 0.0)
 
 
+def _contains(old: Any, new: Any) -> bool:
+    """``new`` holds every key of ``old`` with the same value, at any depth (it may add keys)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        return set(old) <= set(new) and all(_contains(old[k], new[k]) for k in old)
+    return bool(old == new)
+
+
+def _adds_only(old: Any, new: Any) -> bool:
+    """``new`` is ``old`` with keys added and nothing else changed."""
+    return _contains(old, new) and old != new
+
+
 def retolerance(directory: Path = HERE) -> list[str]:
     """Rewrite only the ``tolerance`` (and ``description``) of every committed golden file, from its
-    committed ``input`` and ``expected`` (which stay byte for byte what they are): the floors and rtol of
-    the current rule.
+    committed ``input`` and ``expected`` (``expected`` stays byte for byte what it is; ``input`` only
+    gains keys the generator added, none of its values change): the floors and rtol of the current rule.
     Returns the names of the files whose tolerance changed."""
     docs = generate()
     changed = []
@@ -614,9 +629,12 @@ def retolerance(directory: Path = HERE) -> list[str]:
             tol = {**new["tolerance"], "atol": {"largest_eigenvalues": trace_eigenvalue_floor(old["input"])}}
         else:
             tol = new["tolerance"]
-        if tol != old["tolerance"] or new["description"] != old["description"]:
+        grown = _adds_only(old["input"], new["input"])
+        if tol != old["tolerance"] or new["description"] != old["description"] or grown:
             old["tolerance"] = tol
             old["description"] = new["description"]     # words about the tolerance are kept true
+            if grown:
+                old["input"] = new["input"]             # keys added to an input, none of its values changed
             path.write_text(json.dumps(old, indent=1) + "\n")
             changed.append(fname)
     return changed

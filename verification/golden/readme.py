@@ -150,12 +150,12 @@ def _trace(name: str, d: dict[str, Any]) -> str:
 "{d['description']}"
 
 `input` holds the rest points, the initial connectivity (recorded before the
-run), `driven_velocities` (the velocities of the state before step 1: zeros;
-the corners are driven by prescribed velocities that the description states,
-`verification.golden.generate.trace_cube`), the material, the integrator and
-the fracture parameters (`snap`, `min_quality`; `min_size` is the default of
-`ductile.params`). Rules an implementation must follow beyond
-`docs/method.md`: the initial velocity is zero; each step evaluates the
+run), `driven_velocities` (the velocities of the state before step 1: zeros,
+the initial velocity), `prescribed_velocities` (the velocity each corner is
+driven at: rate times corner minus centre, the centre the mean of the rest
+points), the material, the integrator and the fracture parameters (`snap`,
+`min_quality`, `min_size`). Rules an implementation must follow beyond
+`docs/method.md`: each step evaluates the
 forces at the start, detects and processes the events, and when the mesh
 changed **evaluates the forces again on the split mesh** (no second plastic
 update) before the kick, taking the new mesh's stable step if it is smaller;
