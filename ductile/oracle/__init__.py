@@ -4,12 +4,16 @@
 ``separation``  per-node separation tensors of a mesh (:func:`ductile.oracle.separation.separation_oracle`)
 ``fracture``    one fracture event (:func:`ductile.oracle.fracture.fracture_oracle`)
 ``compare``     two outputs under the tolerance rule, fracture outputs canonically
+                (:mod:`._fracture_check`: the strict checks of a fracture output;
+                :mod:`._fracture_compare`: the numbering-free comparison)
+``conform``     ``ductile oracle conform``: certify another implementation (golden files and
+                the seeded cases of :mod:`.cases`)
 ``_json``       the strict JSON reading, checking and writing they share
 ``_schema``     the strict validator of the schema subset their schemas use
 
 The command line is :mod:`ductile.cli.oracle`; the contracts are in
 ``docs/oracle-element.md``, ``docs/oracle-separation.md``, ``docs/oracle-fracture.md``,
-``docs/oracle-tolerance.md`` and ``ductile/schemas/``.
+``docs/oracle-tolerance.md``, ``docs/oracle-conform.md`` and ``ductile/schemas/``.
 """
 
 from ..errors import OracleInputError

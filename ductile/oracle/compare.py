@@ -5,10 +5,13 @@ The rule (``docs/oracle-tolerance.md``): field ``k`` agrees when, entry by entry
     |got - expected| <= rtol * S_k + atol_k
 
 with ``S_k = max |expected[k]|`` over the document and ``atol_k`` an absolute
-floor derived from the scale of the terms that are summed to form ``k``
-(:func:`element_floors`, :func:`separation_floors`), so that a field which
-vanishes to rounding (strain under rigid motion) is compared against the
-rounding of its terms rather than against zero.
+floor **per element or node**, derived from the scale of the terms that are summed
+to form ``k`` in that element or node (:func:`element_floors`,
+:func:`separation_floors`), so that a field which vanishes to rounding (strain
+under rigid motion) is compared against the rounding of its terms rather than
+against zero; the loss of accuracy of an ill-conditioned element is in the stated
+rtol (:func:`element_rtol`, :func:`shape_rtol`). ACTUAL is validated against the
+output schema first: a malformed document is a finding.
 
 Fracture outputs are compared **canonically** (:func:`compare_fracture`):
 nodes are matched by rest position, world position and copy side, elements and
@@ -26,7 +29,8 @@ import numpy as np
 from ..errors import OracleInputError
 
 __all__ = ["ELEMENT_FIELDS", "element_floors", "separation_floors", "compare_fields", "compare_element",
-           "compare_separation", "compare_fracture", "compare_documents", "default_tolerance", "check_tolerance"]
+           "compare_separation", "compare_fracture", "compare_documents", "default_tolerance", "check_tolerance",
+           "element_rtol", "shape_rtol", "star_face_areas"]
 
 ELEMENT_FIELDS = ["volume", "beta", "F", "strain", "strain_rate", "plastic_strain", "elastic_strain", "stress",
                   "stress_tensile", "stress_compressive", "forces", "forces_tensile", "forces_compressive"]
