@@ -238,6 +238,8 @@ def test_compare_names_each_defect_of_a_wrong_remesh(tmp_path):
     a, b, s = q["edge"][0], q["edge"][1], q["parameter"]
     for k in ("points", "positions", "velocities"):
         w[k][q["node"]] = ((1 - s) * np.array(w[k][a]) + s * np.array(w[k][b])).tolist()
+    # a consistent document (else compare refuses it as malformed): its crack triangles from its points
+    w["invariants"]["crack_triangles"] = np.asarray(w["points"])[np.asarray(w["crack_faces"])].tolist()
     out = _compare_cli(tmp_path, golden, w)
     assert out.returncode == 1, out.stdout + out.stderr
     text = out.stdout
@@ -257,7 +259,7 @@ def test_compare_cli_on_element_and_separation_outputs(tmp_path, name, field):
     key = "elements" if golden["oracle"] == "element" else "nodes"
     tol = golden["tolerance"]
     theirs[key][0][field][0] = np.asarray(theirs[key][0][field][0], float).ravel()[0] + 1e3 * (
-        tol["atol"][field] + tol["rtol"]) if field == "eigenvalues" else \
-        (np.asarray(theirs[key][0][field][0]) + 1e3 * tol["atol"][field] + 1.0).tolist()
+        tol["atol"][field][0] + tol["rtol"]) if field == "eigenvalues" else \
+        (np.asarray(theirs[key][0][field][0]) + 1e3 * tol["atol"][field][0] + 1.0).tolist()
     out = _compare_cli(tmp_path, golden, theirs)
     assert out.returncode == 1 and f"field '{field}'" in out.stdout, out.stdout + out.stderr

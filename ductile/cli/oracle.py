@@ -17,11 +17,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import math
 import sys
 from typing import Any, Callable
 
 from ..errors import OracleInputError
-from ..oracle._json import read_json, to_json
+from ..oracle._json import golden_input, read_json, to_json
 
 __all__ = ["ORACLES", "register"]
 
@@ -61,7 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     for name, (_, _, help_) in ORACLES.items():
         k = kinds.add_parser(name, help=help_, description=help_)
         k.add_argument("file", nargs="?", default="-", metavar="FILE|-",
-                       help="input JSON file, or - (default) for stdin")
+                       help="input JSON file, or - (default) for stdin; a golden file "
+                            "(verification/golden/*.json) is read through its 'input'")
         k.add_argument("--compact", action="store_true", help="write the JSON on one line")
         k.set_defaults(func=_run)
     c = kinds.add_parser("compare", help="compare two oracle outputs under the documented tolerance rule",
@@ -71,17 +73,34 @@ def register(sub: argparse._SubParsersAction) -> None:
                                      "Exit 0: agree, 1: differ, 2: bad input.")
     c.add_argument("expected", metavar="EXPECTED", help="golden file or oracle output (JSON)")
     c.add_argument("actual", metavar="ACTUAL", help="oracle output (JSON; a golden file's 'expected' is used)")
-    c.add_argument("--input", metavar="FILE", help="the oracle input, for the absolute floors of a bare EXPECTED")
-    c.add_argument("--rtol", type=float, default=None, help="relative tolerance (default: the golden file's, "
-                   "else 1e-12)")
+    c.add_argument("--input", metavar="FILE", help="the oracle input, for the absolute floors of a bare EXPECTED "
+                   "(ductile's oracle must give EXPECTED from it); with a golden EXPECTED it must be its 'input'")
+    c.add_argument("--rtol", type=float, default=None, help="relative tolerance, finite and >= 0 (default: the "
+                   "golden file's, else 1e-12)")
     c.set_defaults(func=_compare)
+    f = kinds.add_parser("conform", help="run another implementation over every golden file and seeded "
+                         "generated cases; print a conformance report",
+                         description="Run COMMAND ORACLE (oracle input JSON on stdin, output JSON on stdout; "
+                                     "docs/oracle-conform.md) over every golden file and seeded generated "
+                                     "cases per oracle, compare each under the tolerance rule and print a "
+                                     "report. Exit 0: every must-pass case passes, 1: some fail, 2: bad usage.")
+    f.add_argument("--quick", action="store_true", help="a subset: 8 golden files and 2 generated cases "
+                   "per oracle")
+    f.add_argument("--generated", type=int, default=None, metavar="N",
+                   help="generated cases per oracle (default 8, 2 with --quick)")
+    f.add_argument("--seed", type=int, default=2026, help="seed of the generated cases (default 2026)")
+    f.add_argument("--timeout", type=float, default=120.0, help="seconds per case (default 120)")
+    f.add_argument("--json", metavar="FILE", help="also write the report as JSON to FILE")
+    f.add_argument("command", nargs=argparse.REMAINDER, metavar="-- COMMAND...",
+                   help="the implementation under test; ORACLE is appended as its last argument")
+    f.set_defaults(func=_conform)
 
 
 def _run(args: argparse.Namespace) -> int:
     prefix = f"ductile oracle {args.oracle}: error:"
     try:
         fn = _load(args.oracle)
-        data = read_json(args.file)
+        data = golden_input(read_json(args.file), args.oracle, "FILE" if args.file == "-" else args.file)
         out = fn(data)
         text = json.dumps(to_json(out), indent=None if args.compact else 1, allow_nan=False)
     except RecursionError:
@@ -103,8 +122,33 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tolerance_and_input(args: argparse.Namespace, exp: dict, kind: str, expected: dict) -> dict[str, Any]:
+    """The tolerance of the comparison; ``--input`` must be EXPECTED's input (see ``_compare``)."""
+    from ..oracle._json import is_golden
+    from ..oracle.compare import DEFAULT_RTOL, compare_documents, default_tolerance
+
+    golden = is_golden(exp)
+    inp = golden_input(read_json(args.input), kind, "--input") if args.input else None
+    if golden and inp is not None and inp != exp["input"]:
+        raise OracleInputError(f"--input {args.input}: not the input of the golden file EXPECTED "
+                               "(leave --input out: the golden file's own 'input' is used)")
+    if golden and args.rtol is None:
+        return dict(exp["tolerance"])
+    if golden:
+        inp = exp["input"]
+    tol = default_tolerance(kind, inp, expected, DEFAULT_RTOL if args.rtol is None else args.rtol)
+    if inp is not None and not golden:
+        # a bare EXPECTED carries no input: the one given must produce it, else its floors are not EXPECTED's
+        problems, _ = compare_documents(kind, expected, json.loads(json.dumps(to_json(_load(kind)(inp)))), tol)
+        if problems:
+            raise OracleInputError(f"--input {args.input}: ductile's {kind} oracle on it does not give EXPECTED "
+                                   f"({problems[0]}); the floors would not be EXPECTED's")
+    return tol
+
+
 def _compare(args: argparse.Namespace) -> int:
-    from ..oracle.compare import DEFAULT_RTOL, compare_documents, default_tolerance, guess_oracle
+    from ..oracle._json import is_golden
+    from ..oracle.compare import compare_documents, guess_oracle
 
     prefix = "ductile oracle compare: error:"
     try:
@@ -112,15 +156,15 @@ def _compare(args: argparse.Namespace) -> int:
         for name, doc in (("EXPECTED", exp), ("ACTUAL", act)):
             if not isinstance(doc, dict):
                 raise OracleInputError(f"{name}: expected a JSON object")
-        golden = "expected" in exp and "oracle" in exp
-        expected = exp["expected"] if golden else exp
-        actual = act["expected"] if "expected" in act and "oracle" in act else act
-        kind = exp["oracle"] if golden else guess_oracle(expected)
-        if golden and args.rtol is None:
-            tol = exp["tolerance"]
-        else:
-            inp = read_json(args.input) if args.input else (exp.get("input") if golden else None)
-            tol = default_tolerance(kind, inp, expected, DEFAULT_RTOL if args.rtol is None else args.rtol)
+        expected = exp["expected"] if is_golden(exp) else exp
+        actual = act["expected"] if is_golden(act) else act
+        kind = exp["oracle"] if is_golden(exp) else guess_oracle(expected)
+        if kind not in ORACLES:
+            raise OracleInputError(f"EXPECTED: a golden file of the {kind!r} oracle ('compare' takes element, "
+                                   "separation and fracture outputs)")
+        if args.rtol is not None and not (math.isfinite(args.rtol) and args.rtol >= 0):
+            raise OracleInputError(f"--rtol: must be a finite number >= 0, got {args.rtol}")
+        tol = _tolerance_and_input(args, exp, kind, expected)
         problems, worst = compare_documents(kind, expected, actual, tol)
     except (ValueError, TypeError, KeyError, IndexError) as e:
         msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
@@ -135,3 +179,29 @@ def _compare(args: argparse.Namespace) -> int:
         return 1
     print(f"{kind} outputs agree (largest difference {worst:.3g} of the allowed)")
     return 0
+
+
+def _conform(args: argparse.Namespace) -> int:
+    from ..oracle.conform import conform, report_json, report_lines
+
+    command = args.command[1:] if args.command[:1] == ["--"] else args.command
+    if not command:
+        print("ductile oracle conform: error: no COMMAND given (ductile oracle conform -- python my_oracle.py)",
+              file=sys.stderr)
+        return 2
+    if args.generated is not None and args.generated < 0 or not args.timeout > 0:
+        print("ductile oracle conform: error: --generated must be >= 0 and --timeout > 0", file=sys.stderr)
+        return 2
+    results = conform(command, quick=args.quick, generated=args.generated, seed=args.seed, timeout=args.timeout)
+    for line in report_lines(results, command):
+        print(line)
+    doc = report_json(results, command)
+    if args.json:
+        try:
+            with open(args.json, "w", encoding="utf-8") as fh:
+                json.dump(doc, fh, indent=1, allow_nan=False)
+                fh.write("\n")
+        except OSError as e:
+            print(f"ductile oracle conform: error: cannot write {args.json}: {e}", file=sys.stderr)
+            return 2
+    return 0 if doc["conforms"] else 1

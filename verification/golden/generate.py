@@ -215,8 +215,8 @@ def coverage_cases(rng: np.random.Generator) -> dict[str, tuple[str, dict[str, A
     kappa = float(np.linalg.cond(el.edge_matrix(far_r[None])[0]))
     c["sliver_far"] = ("the 1e4 sliver rotated and translated about 7e4 edge lengths from the origin, stretched "
                        "20%: the edge-matrix form loses log10 cond(Dm) digits, a direct inverse of the 4x4 "
-                       "[[m1..m4], [1 1 1 1]] about log10(7e4) more, so this case separates the two (rtol = "
-                       "100 eps cond(Dm))",
+                       "[[m1..m4], [1 1 1 1]] about log10(7e4) more, so this case separates the two (rtol: "
+                       "ductile.oracle.compare.element_rtol, 10 eps kappa T_F / |F|)",
                        {"material": _mat(1.0e4, 2.0e4),
                         "elements": _elements(far[None], far_pos[None], np.zeros((1, 4, 3)))},
                        float(f"{100 * EPS * kappa:.2g}"))
@@ -240,13 +240,19 @@ TOLERANCE_RULE = ("per field k: |got - expected| <= rtol * S_k + atol[k] entry b
 def _tolerance(oracle: str, inp: dict[str, Any], expected: dict[str, Any], rtol: float,
                reason: str) -> dict[str, Any]:
     tol = default_tolerance(oracle, inp, expected, rtol)
-    return {"rtol": rtol, "atol": tol["atol"], "rule": TOLERANCE_RULE, "reason": reason}
+    by_field = {"rtol_fields": tol["rtol_fields"]} if "rtol_fields" in tol else {}
+    return {"rtol": tol["rtol"], **by_field, "atol": tol["atol"], "rule": TOLERANCE_RULE, "reason": reason}
+
+
+#: the rtol each element or separation case states at least (element_rtol may raise it)
+_LOWER_RTOL: dict[str, float] = {}
 
 
 def element_docs() -> dict[str, dict[str, Any]]:
     """The element-oracle golden documents."""
     docs = {}
     for name, (desc, inp, rtol) in cases().items():
+        _LOWER_RTOL[f"element_{name}.json"] = rtol
         docs[f"element_{name}.json"] = {
             "oracle": "element",
             "description": desc,
@@ -287,8 +293,9 @@ def separation_cases() -> dict[str, tuple[str, dict[str, Any], float]]:
                         {"material": _mat(1.0e4, 2.0e4), "points": _r(P).tolist(),
                          "positions": _r(P @ R.T + [3.0, -1.0, 2.0]).tolist(), "tets": cube.tets.tolist()},
                         1e-12)
-    c["cube5_uniaxial"] = ("the 5-tet cube under a uniform 1.2x stretch along z: equal eigenvalues at the "
-                           "corners make some directions undetermined (flag false)",
+    c["cube5_uniaxial"] = ("the 5-tet cube under a uniform 1.2x stretch along z: the four corners of one element "
+                           "only (nodes 1, 2, 4, 7) have zeta = 0 (one element: m(F) = m(f)), so no direction "
+                           "(flag false, not a tie of nonzero eigenvalues); the other four a determined one",
                            {"material": _mat(1.0e4, 2.0e4), "points": _r(P).tolist(),
                             "positions": _r(P * [1.0, 1.0, 1.2]).tolist(), "tets": cube.tets.tolist()}, 1e-12)
     m = read_mesh(MESHES / "cube_coarse.msh")
@@ -390,7 +397,8 @@ def fracture_cases() -> dict[str, tuple[str, dict[str, Any], float]]:
                                     {**base, "snap": 0.0, "min_quality": 0.05}, 1e-12)
     c["one_tet_quality_bound"] = ("one tet, cuts at edge parameters 0.625 and 0.833 (outside snap 0.1), quality "
                                   "bound 0.1: a final element of the two-bisection plan has quality below 0.1, "
-                                  "so the near end (node 3, s > 1/2) of that cut's edge is snapped: 2 tets, not 3",
+                                  "so the near end of that cut's edge (1,2) is snapped: node 2 (the cut lies 1/6 of the edge "
+                                  "from it): 2 tets, not 3",
                                   {"points": TET1, "tets": [[0, 1, 2, 3]], "node": 0, "normal": [1.0, -0.2, -0.6],
                                    "snap": 0.1, "min_quality": 0.1}, 1e-12)
     c["one_tet_negative_orientation"] = ("one_tet_two_cuts with the element given in negative orientation "
@@ -480,7 +488,10 @@ def _run_trace() -> tuple[Any, dict[str, Any], list[dict[str, Any]], list[np.nda
     inp = {"points": sim.state.rest.tolist(), "initial_tets": sim.state.tets.tolist(),
            "driven_velocities": {str(i): v.tolist() for i, v in enumerate(sim.state.v)},
            "material": sim.material.to_json(), "integrator": sim.integrator, "steps": TRACE_STEPS,
-           "fracture": {"snap": sim.model.snap, "min_quality": sim.model.min_quality}}
+           "fracture": {"snap": sim.model.snap, "min_quality": sim.model.min_quality, "min_size": sim.model.min_size},
+           # the velocity each corner is driven at (imposed after every kick; copies of a driven node stay
+           # driven): driven_velocities above are the velocities before step 1, zeros
+           "prescribed_velocities": {str(i): [float(x) for x in c.value] for i, c in enumerate(sim.conditions)}}
     records: list[np.ndarray] = []
     detect = sim.model.detect
 
@@ -514,17 +525,22 @@ def trace_docs() -> dict[str, dict[str, Any]]:
         "oracle": "trace",
         "description": "the thesis' 5-tet cube (edge 0.1 m, nodes i + 2j + 4k at (i, j, k) * 0.1) with its rest "
                        f"positions perturbed by up to {TRACE_PERTURBATION} m (seed {TRACE_SEED}), every corner "
-                       f"driven at velocity {EXPANSION_RATE} * (corner - centre) [m/s] (input.driven_velocities; "
-                       "copies of a driven node stay driven), demo_brittle material with toughness "
-                       f"{TOUGHNESS} N, viscosity on, fracture on (snap 0.1, quality bound 0.01, fragment pass), "
+                       f"driven at the prescribed velocity {EXPANSION_RATE} * (corner - centre) [m/s], centre the mean "
+                       "of the perturbed rest points, imposed after each kick (input.driven_velocities holds the "
+                       "velocities before step 1: zeros, the initial velocity; copies of a driven node stay driven), "
+                       f"demo_brittle material with toughness {TOUGHNESS} N, viscosity on, fracture on (snap 0.1, "
+                       f"quality bound 0.01, min_size {sim.model.min_size:g}, fragment pass; after a step's events "
+                       "the forces are evaluated again on the split mesh before the kick), "
                        "semi-implicit Euler at the default stable step; state after each step and the largest "
                        "separation eigenvalue of every node at that step's detection. Smallest relative gap of any "
                        f"decision (eigenvalue vs toughness, processing order, normal direction): {gap:.3g}",
         "produced_by": f"verification/golden/generate.py from ductile {__version__} "
                        "(verification.golden.generate.trace_cube, ductile.simulation.Simulation)",
-        "tolerance": {"rtol": 1e-9, "atol": {},
-                      "rule": "x, v, largest_eigenvalues: max |diff| <= rtol * max |expected| per step; counts, "
-                              "tets and events (kind, node, status) exactly",
+        "tolerance": {"rtol": 1e-9, "atol": {"largest_eigenvalues": trace_eigenvalue_floor(inp)},
+                      "rule": "x, v: max |diff| <= rtol * max |expected| per step; largest_eigenvalues: max |diff| "
+                              "<= rtol * max |expected| + atol per step (atol: the separation floor of the initial "
+                              "mesh at rest, docs/oracle-tolerance.md); counts, tets and events (kind, node, "
+                              "status) exactly",
                       "reason": "rounding differences grow through the steps; every decision of the trace is at "
                                 f"least {gap:.2g} (relative) away from a tie, far above rounding"},
         "input": inp,
@@ -532,8 +548,22 @@ def trace_docs() -> dict[str, dict[str, Any]]:
     }}
 
 
-def compare_trace(expected: dict[str, Any], got: dict[str, Any], rtol: float) -> list[str]:
-    """Differences between two traces beyond the tolerance."""
+def trace_eigenvalue_floor(inp: dict[str, Any]) -> float:
+    """The absolute floor of the trace's largest eigenvalues: the largest per-node separation floor
+    (``ductile.oracle.compare.separation_floors``) of the initial mesh at rest, i.e. the rounding of
+    the eigenvalues of a state without strain (step 1's eigenvalues are that rounding, ~1e-12 N); two
+    significant digits, rounded up."""
+    from ductile.oracle.compare import separation_floors
+
+    mat = {k: v for k, v in inp["material"].items() if k not in ("name", "sources")}
+    a = max(separation_floors({"points": inp["points"], "tets": inp["initial_tets"], "material": mat})["eigenvalues"])
+    e = int(np.floor(np.log10(a)))
+    return float(np.ceil(a / 10.0 ** (e - 1)) * 10.0 ** (e - 1))
+
+
+def compare_trace(expected: dict[str, Any], got: dict[str, Any], rtol: float,
+                  atol: dict[str, float] | None = None) -> list[str]:
+    """Differences between two traces beyond the tolerance (``atol``: absolute floors per field)."""
     problems = []
     if len(expected["steps"]) != len(got["steps"]):
         return ["different number of steps"]
@@ -547,7 +577,7 @@ def compare_trace(expected: dict[str, Any], got: dict[str, Any], rtol: float) ->
             E, G = np.asarray(e[k], float), np.asarray(g.get(k, []), float)
             if E.shape != G.shape:
                 problems.append(f"step {e['step']}: '{k}' has shape {G.shape}, expected {E.shape}")
-            elif E.size and np.abs(E - G).max() > rtol * np.abs(E).max():
+            elif E.size and not np.abs(E - G).max() <= rtol * np.abs(E).max() + (atol or {}).get(k, 0.0):
                 problems.append(f"step {e['step']}: '{k}' max |diff| {np.abs(E - G).max():.3g}")
         key = lambda evs: [(x.get("kind"), x.get("node"), x.get("status")) for x in evs]  # noqa: E731
         if key(e["events"]) != key(g["events"]):
@@ -566,16 +596,62 @@ def drift(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], float]:
     tol = old["tolerance"]
     if new["oracle"] in ("element", "separation", "fracture"):
         return compare_documents(new["oracle"], old["expected"], new["expected"], tol)
-    problems = compare_trace(old["expected"], new["expected"], tol["rtol"])
+    problems = compare_trace(old["expected"], new["expected"], tol["rtol"], tol.get("atol"))
     return problems, (np.inf if problems else 0.0)
 
 
+def _contains(old: Any, new: Any) -> bool:
+    """``new`` holds every key of ``old`` with the same value, at any depth (it may add keys)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        return set(old) <= set(new) and all(_contains(old[k], new[k]) for k in old)
+    return bool(old == new)
+
+
+def _adds_only(old: Any, new: Any) -> bool:
+    """``new`` is ``old`` with keys added and nothing else changed."""
+    return _contains(old, new) and old != new
+
+
+def retolerance(directory: Path = HERE) -> list[str]:
+    """Rewrite only the ``tolerance`` (and ``description``) of every committed golden file, from its
+    committed ``input`` and ``expected`` (``expected`` stays byte for byte what it is; ``input`` only
+    gains keys the generator added, none of its values change): the floors and rtol of the current rule.
+    Returns the names of the files whose tolerance changed."""
+    docs = generate()
+    changed = []
+    for fname, new in docs.items():
+        path = directory / fname
+        old = json.loads(path.read_text())
+        if new["oracle"] in ("element", "separation"):
+            tol = _tolerance(new["oracle"], old["input"], old["expected"], _LOWER_RTOL.get(fname, 1e-12),
+                             new["tolerance"]["reason"])
+        elif new["oracle"] == "trace":
+            tol = {**new["tolerance"], "atol": {"largest_eigenvalues": trace_eigenvalue_floor(old["input"])}}
+        else:
+            tol = new["tolerance"]
+        grown = _adds_only(old["input"], new["input"])
+        if tol != old["tolerance"] or new["description"] != old["description"] or grown:
+            old["tolerance"] = tol
+            old["description"] = new["description"]     # words about the tolerance are kept true
+            if grown:
+                old["input"] = new["input"]             # keys added to an input, none of its values changed
+            path.write_text(json.dumps(old, indent=1) + "\n")
+            changed.append(fname)
+    return changed
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Write (or ``--check``) the golden files."""
+    """Write (or ``--check``, or ``--tolerances-only``) the golden files."""
     p = argparse.ArgumentParser(prog="python -m verification.golden.generate")
     p.add_argument("--check", action="store_true", help="compare with the committed files instead of writing")
+    p.add_argument("--tolerances-only", action="store_true",
+                   help="rewrite only the tolerance of each committed file (input and expected unchanged)")
     p.add_argument("--dir", default=str(HERE))
     a = p.parse_args(argv)
+    if a.tolerances_only:
+        for fname in retolerance(Path(a.dir)):
+            print(f"tolerance rewritten: {fname}")
+        return 0
     bad, worst, worst_file = 0, 0.0, ""
     docs = generate()
     for fname, doc in docs.items():
