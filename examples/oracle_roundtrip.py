@@ -79,14 +79,16 @@ def run_oracle(doc: dict, folder: Path) -> dict:
 
 
 def _ratios(doc: dict, expected: dict, atol: dict, green: bool) -> dict[str, float]:
-    from ductile.oracle.compare import DEFAULT_RTOL
+    """Largest error over the allowed one per field, under the tolerance rule (``compare_fields``)."""
+    from ductile.oracle.compare import compare_fields, element_rtol
 
+    rtol = element_rtol(doc, expected)
     ratio = {}
     for k in FIELDS:
         exp = np.array([e[k] for e in expected["elements"]], dtype=float)
         got = np.array([my_element(np.array(e["rest"]), np.array(e["position"]), np.array(e["velocity"]),
                                    MATERIAL, green)[k] for e in doc["elements"]])
-        ratio[k] = float(np.abs(got - exp).max() / (DEFAULT_RTOL * np.abs(exp).max() + atol.get(k, 0.0)))
+        ratio[k] = float(compare_fields(exp, got, k, rtol, atol.get(k, 0.0))[1])
     return ratio
 
 
