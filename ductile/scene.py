@@ -402,14 +402,26 @@ def _parameters(ctx: _Ctx, data: dict, raw: dict) -> dict[str, dict]:
     return out
 
 
+def plain_name_problem(name: str, folder: str = "runs") -> str | None:
+    """Why ``name`` cannot name the folder ``<folder>/<name>`` (a path, ``.``, ``..``, empty), or None.
+
+    The rule of run names (``[scene] name``) and sweep names (``[sweep] name``):
+    a plain file name, so that the folder it names stays inside ``folder``.
+    """
+    bad = (not name.strip() or name in (".", "..") or _NAME_FORBIDDEN.search(name)
+           or (os.altsep and os.altsep in name))
+    if not bad:
+        return None
+    what = "sweep directory" if folder == "sweeps" else "run directory"
+    return (f"must be a plain file name (no '/' or '\\', not '.' or '..', not empty; it names the {what} "
+            f"{folder}/<name>), got {name!r}")
+
+
 def _run_name(ctx: _Ctx, given: str | None, source: str) -> str:
     """The run's name: ``[scene] name`` or the file's stem, checked to be a plain file name."""
     name = given if given is not None else (Path(source).stem if source != "<scene>" else "scene")
-    bad = (not name.strip() or name in (".", "..") or _NAME_FORBIDDEN.search(name)
-           or (os.altsep and os.altsep in name))
-    if bad:
-        why = (f"must be a plain file name (no '/' or '\\', not '.' or '..', not empty; it names the run "
-               f"directory runs/<name>), got {name!r}")
+    why = plain_name_problem(name)
+    if why:
         if given is not None:
             raise ctx.fail(("scene", "name"), why)
         raise SceneError(f"{ctx.source}: the run name taken from the file name {why}; give [scene] name")

@@ -7,8 +7,11 @@ import sys
 from pathlib import Path
 
 from ..errors import CommandError
+from ..plan import DEFAULT_MAX_STEPS
+from ..sweep.spec import DEFAULT_MAX_CASES
 
-USAGE = ("ductile sweep SWEEP.toml [-o SWEEP_DIR] [--scheduler ADDRESS] [--workers N] [--resume]\n"
+USAGE = ("ductile sweep SWEEP.toml [-o SWEEP_DIR] [--scheduler ADDRESS] [--workers N] [--resume] [--max-steps N] "
+         "[--max-cases N]\n"
          "       ductile sweep plot SWEEP_DIR --x KEY --y KEY [--hue KEY] [--logx] [--logy] [-o PNG]")
 
 
@@ -20,7 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "to collect) on a local Dask cluster or a running scheduler; each case writes its own run "
                     "directory under SWEEP_DIR/cases/ and one row of SWEEP_DIR/results.jsonl and results.csv. "
                     "`ductile sweep plot SWEEP_DIR` draws one column against another. Exit status: 0 when every "
-                    "case ran, 3 when some case failed (it is in the table with its error), 2 on bad input.")
+                    "case ran, 3 when some case failed (it is in the table with its error), 2 on bad input or a "
+                    "case `ductile run` would refuse (checked for every case before any runs), 130 on Ctrl-C "
+                    "(--resume continues).")
     p.add_argument("target", metavar="SWEEP.toml", help="sweep file (or `plot`, then SWEEP_DIR)")
     p.add_argument("sweep_dir", nargs="?", metavar="SWEEP_DIR", help=argparse.SUPPRESS)
     p.add_argument("-o", "--output", metavar="SWEEP_DIR",
@@ -32,6 +37,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "(default: the machine's cores)")
     run.add_argument("--resume", action="store_true", help="keep cases whose run directory holds a completed "
                      "summary.json with the same effective scene hash; run the others")
+    run.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS, metavar="N",
+                     help=f"refuse the sweep when any case is planned at more than N time steps, as `ductile run "
+                          f"--max-steps` (default: {DEFAULT_MAX_STEPS:,}; 0: no limit and no planning)")
+    run.add_argument("--max-cases", type=int, default=DEFAULT_MAX_CASES, metavar="N",
+                     help=f"refuse a sweep file of more than N cases before expanding them (default: "
+                          f"{DEFAULT_MAX_CASES:,}; 0: no limit)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     pl = p.add_argument_group("ductile sweep plot SWEEP_DIR")
     pl.add_argument("--x", metavar="KEY", help="column on the x axis (a parameter or a result)")
@@ -47,7 +58,8 @@ def _sweep(args: argparse.Namespace) -> int:
                                 ("--logy", args.logy)) if v]
     if args.target == "plot":
         run_opts = [o for o, v in (("--scheduler", args.scheduler), ("--workers", args.workers),
-                                   ("--resume", args.resume)) if v]
+                                   ("--resume", args.resume), ("--max-steps", args.max_steps != DEFAULT_MAX_STEPS),
+                                   ("--max-cases", args.max_cases != DEFAULT_MAX_CASES)) if v]
         if run_opts:
             raise CommandError(f"{', '.join(run_opts)} belong to running a sweep, not to plot")
         if not args.sweep_dir or not args.x or not args.y:
@@ -59,6 +71,9 @@ def _sweep(args: argparse.Namespace) -> int:
         raise CommandError(f"{', '.join(plot_opts)} belong to `ductile sweep plot SWEEP_DIR`")
     if args.workers is not None and args.workers < 1:
         raise CommandError(f"--workers must be >= 1, got {args.workers}")
+    for opt, v in (("--max-steps", args.max_steps), ("--max-cases", args.max_cases)):
+        if v < 0:
+            raise CommandError(f"{opt} must be >= 0 (0: no limit), got {v}")
     if args.workers is not None and args.scheduler:
         raise CommandError("--workers sizes the local cluster; with --scheduler the cluster has its own workers")
     return _run(args)
@@ -67,15 +82,27 @@ def _sweep(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from ..sweep import load_sweep
 
-    spec = load_sweep(args.target)
+    def log(m: str) -> None:
+        print(m, file=sys.stderr)
+
     try:
-        from ..sweep.driver import run_sweep
+        from ..sweep.driver import SweepInterrupted, run_sweep
         import distributed  # noqa: F401
     except ImportError:
         raise CommandError("needs dask.distributed: pip install 'ductile[sweep]'") from None
-    out = Path(args.output) if args.output else Path("sweeps") / spec.name
-    res = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
-                    progress=not args.quiet)
+    try:
+        spec = load_sweep(args.target, max_cases=args.max_cases, progress=not args.quiet, log=log)
+        out = Path(args.output) if args.output else Path("sweeps") / spec.name
+        res = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
+                        progress=not args.quiet, max_steps=args.max_steps, log=log)
+    except (SweepInterrupted, KeyboardInterrupt) as e:
+        if isinstance(e, SweepInterrupted) and e.path is not None:
+            print(f"ductile sweep: interrupted: {e.done} of {e.total} cases are in {e.path}/results.jsonl; "
+                  f"`ductile sweep {args.target} -o {e.path} --resume` continues (interrupted cases from their "
+                  f"checkpoints)", file=sys.stderr)
+        else:
+            print("ductile sweep: interrupted before any case ran; nothing was written", file=sys.stderr)
+        return 130
     print(f"sweep {spec.name}: {len(res.rows)} cases ({res.ran} run, {res.resumed} resumed, {res.failed} failed) "
           f"in {res.wall_time:.1f} s on {res.workers} workers")
     for r in [r for r in res.rows if r["status"] != "ok"][:5]:
@@ -87,7 +114,8 @@ def _run(args: argparse.Namespace) -> int:
 def _plot(args: argparse.Namespace) -> int:
     from ..sweep.plot import plot_table
 
-    path, slopes = plot_table(args.sweep_dir, args.x, args.y, args.hue, args.logx, args.logy, args.output)
+    path, slopes = plot_table(args.sweep_dir, args.x, args.y, args.hue, args.logx, args.logy, args.output,
+                              report=print)
     for label, k in slopes.items():
         print(f"{label}: fitted slope d log({args.y}) / d log({args.x}) = {k:.4g}")
     print(f"wrote {path}")

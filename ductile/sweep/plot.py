@@ -3,18 +3,70 @@
 With both axes logarithmic, each group (one per ``hue`` value, or all
 points) gets a least-squares line in log-log and its slope in the legend:
 the convergence rate of an error against an element size, for example.
+A point that a logarithmic axis cannot show (zero or negative) is left out
+and said: the count is reported and written beside the fitted slope, which
+then fits the remaining points only. Axis labels carry the unit of the
+column when it is known (:func:`unit_of`).
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
+from ..errors import InputError
 from .table import columns, read_table
 
-__all__ = ["fit_slope", "plot_table"]
+__all__ = ["fit_slope", "plot_table", "unit_of"]
+
+#: Units of summary keys and of scene keys outside the parameter tables (SI; see docs/scenes.md).
+_UNITS = {
+    "case_wall_time": "s", "wall_time": "s", "simulated_time": "s", "dt": "s", "steps_per_second": "1/s",
+    "max_penetration": "m", "fracture.crack.area": "m^2",
+    "material.lambda": "Pa", "material.mu": "Pa", "material.young": "Pa", "material.density": "kg/m^3",
+    "material.phi": "Pa s", "material.psi": "Pa s", "material.toughness": "N", "material.fracture_stress": "Pa",
+}
+
+
+def unit_of(column: str) -> str | None:
+    """The SI unit of a table column when known (``None`` otherwise, ``""`` when dimensionless).
+
+    Known: the derived quantities (their ``[unit]``), times, energies
+    (``energies.*`` in J), mesh lengths (``mesh.*.h``, ``size``, ``radius``
+    in m), the material constants and every key of the parameter tables
+    (:mod:`ductile.params`: ``time.duration``, ``fracture.snap``, ...).
+    """
+    from ..params import TABLES, spec_of
+    from .spec import DERIVED
+
+    if column in DERIVED:
+        m = re.search(r"\[([^\]]+)\]", DERIVED[column])
+        return m.group(1) if m else ""
+    if column in _UNITS:
+        return _UNITS[column]
+    if column.startswith("energies.") or column == "energy_balance":
+        return "J"
+    if re.fullmatch(r"dt_history\[\d+\]\.dt", column):
+        return "s"
+    parts = column.split(".")
+    if parts[0] == "mesh" and parts[-1] in ("h", "size", "radius", "length"):
+        return "m"
+    table = re.sub(r"\[\d+\]$", "", parts[0])
+    if len(parts) == 2 and table in TABLES:
+        try:
+            return spec_of(TABLES[table], parts[1]).unit
+        except KeyError:
+            return None
+    return None
+
+
+def _label(column: str) -> str:
+    u = unit_of(column)
+    return f"{column} [{u}]" if u else column
 
 
 def fit_slope(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
@@ -31,7 +83,8 @@ def _number(v) -> float | None:
 
 
 def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, logx: bool = False,
-               logy: bool = False, output: str | Path | None = None) -> tuple[Path, dict]:
+               logy: bool = False, output: str | Path | None = None,
+               report: Callable[[str], None] | None = None) -> tuple[Path, dict]:
     """Draw ``y`` against ``x`` over the cases with status ``ok``.
 
     Parameters
@@ -43,7 +96,12 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
         Column whose values split the points into coloured groups.
     logx, logy : bool
     output : path, optional
-        Default: ``SWEEP_DIR/plot_<y>_vs_<x>[_by_<hue>].png``.
+        The PNG (``.png`` is added to a name without a suffix), or an
+        existing folder to write the default name into. Default:
+        ``SWEEP_DIR/plot_<y>_vs_<x>[_by_<hue>].png``.
+    report : callable, optional
+        Receives one line per group that lost points to a logarithmic axis
+        (how many, why, and what the slope then fits).
 
     Returns
     -------
@@ -55,7 +113,8 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
     Raises
     ------
     ValueError
-        For an unknown column, or when no case has numbers in both columns.
+        For an unknown column, or when no case has numbers in both columns
+        (positive ones, on logarithmic axes).
     """
     rows = read_table(sweep_dir)
     cols = columns(rows)
@@ -63,18 +122,17 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
         if c is not None and c not in cols:
             raise ValueError(f"{name} {c!r} is not a column of {sweep_dir}/results.jsonl "
                              f"(columns: {', '.join(cols)})")
-    groups: dict[str, list[tuple[float, float]]] = {}
-    for r in rows:
-        if r.get("status") != "ok":
-            continue
-        px, py = _number(r.get(x)), _number(r.get(y))
-        if px is None or py is None or (logx and px <= 0) or (logy and py <= 0):
-            continue
-        label = "all cases" if hue is None else f"{hue} = {r.get(hue)}"
-        groups.setdefault(label, []).append((px, py))
+    groups, dropped = _groups(rows, x, y, hue, logx, logy)
     if not groups:
-        raise ValueError(f"no completed case has numbers in both {x!r} and {y!r}"
-                         + (" (positive, for log axes)" if logx or logy else ""))
+        raise InputError(f"no completed case has numbers in both {x!r} and {y!r}"
+                         + (f" (positive, for log axes: {sum(dropped.values())} points are zero or negative)"
+                            if logx or logy else ""))
+    for label, n in dropped.items():
+        if n and report is not None:
+            left = len(groups.get(label, []))
+            what = " or ".join(f"{c} <= 0" for c, on in ((x, logx), (y, logy)) if on)
+            report(f"{label}: left out {n} of {n + left} points with {what} (a log axis cannot show them)"
+                   + ("; the fitted slope uses the other " + str(left) if logx and logy else ""))
     import matplotlib
 
     matplotlib.use("Agg")
@@ -92,19 +150,54 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
             slopes[label] = k
             xx = np.geomspace(px.min(), px.max(), 20)
             ax.plot(xx, np.exp(c0) * xx**k, "-", color=color, lw=1, alpha=0.7)
-            lab = f"{label}: slope {k:.3g}"
+            lab = f"{label}: slope {k:.3g}" + (f" ({dropped[label]} points <= 0 left out)" if dropped.get(label)
+                                                else "")
         ax.plot(px, py, "o" if logx and logy else "o-", color=color, label=lab)
     ax.set_xscale("log" if logx else "linear")
     ax.set_yscale("log" if logy else "linear")
-    ax.set_xlabel(x)
-    ax.set_ylabel(y)
+    ax.set_xlabel(_label(x))
+    ax.set_ylabel(_label(y))
     ax.set_title(f"{Path(sweep_dir).resolve().name}: {y} vs {x}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    safe = lambda s: "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in s)  # noqa: E731
-    out = Path(output) if output else Path(sweep_dir) / (f"plot_{safe(y)}_vs_{safe(x)}"
-                                                         + (f"_by_{safe(hue)}" if hue else "") + ".png")
-    fig.savefig(out)
-    plt.close(fig)
+    out = _output(sweep_dir, x, y, hue, output)
+    try:
+        fig.savefig(out)
+    finally:
+        plt.close(fig)
     return out, slopes
+
+
+def _groups(rows: list[dict], x: str, y: str, hue: str | None, logx: bool,
+            logy: bool) -> tuple[dict[str, list[tuple[float, float]]], dict[str, int]]:
+    """Points by group, and per group the points a log axis cannot show (zero or negative)."""
+    groups: dict[str, list[tuple[float, float]]] = {}
+    dropped: dict[str, int] = {}
+    for r in rows:
+        if r.get("status") != "ok":
+            continue
+        px, py = _number(r.get(x)), _number(r.get(y))
+        if px is None or py is None:
+            continue
+        label = "all cases" if hue is None else f"{hue} = {r.get(hue)}"
+        if (logx and px <= 0) or (logy and py <= 0):
+            dropped[label] = dropped.get(label, 0) + 1
+            continue
+        groups.setdefault(label, []).append((px, py))
+    return groups, dropped
+
+
+def _output(sweep_dir: str | Path, x: str, y: str, hue: str | None, output: str | Path | None) -> Path:
+    """Where the PNG goes: ``output`` (``.png`` added without a suffix), inside it when a folder, else the default."""
+    def safe(s: str) -> str:
+        return "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in s)
+
+    name = f"plot_{safe(y)}_vs_{safe(x)}" + (f"_by_{safe(hue)}" if hue else "") + ".png"
+    if output is None:
+        return Path(sweep_dir) / name
+    out = Path(output)
+    if out.is_dir() or str(output).endswith(("/", "\\")):
+        out.mkdir(parents=True, exist_ok=True)
+        return out / name
+    return out if out.suffix else out.with_name(out.name + ".png")

@@ -30,20 +30,27 @@ same way scene errors do (``sweep.toml:7: 'grid."mesh.box.h"': ...``).
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import itertools
 import json
+import math
 import re
+import sys
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Iterator
 
 from ..errors import SceneError, SweepError
-from ..scene import Scene, load_scene, scene_from_dict
+from ..scene import Scene, load_scene, plain_name_problem, scene_from_dict
 
-__all__ = ["SweepError", "SweepSpec", "Case", "DERIVED", "parse_sweep", "load_sweep", "parse_key",
-           "apply_overrides", "scene_hash"]
+__all__ = ["SweepError", "SweepSpec", "Case", "DERIVED", "DEFAULT_MAX_CASES", "parse_sweep", "load_sweep",
+           "parse_key", "apply_overrides", "scene_hash", "scene_toml", "count_cases"]
+
+#: Default bound on the number of cases of a sweep (``--max-cases``): above it a sweep file is refused
+#: before its cases are expanded (validation takes about a millisecond per case, and every case is a run).
+DEFAULT_MAX_CASES = 100_000
 
 #: Derived quantities ``[results] derived`` may name, with their meaning.
 DERIVED = {
@@ -60,7 +67,7 @@ FIXED_COLUMNS = ("case", "case_wall_time", "status", "exit_status", "error", "ho
                  "scene_hash", "run_dir")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Case:
     """One case of a sweep: its index, its overrides and its fully resolved scene.
 
@@ -69,8 +76,9 @@ class Case:
     index : int
     overrides : dict
         Dotted key -> value, in the sweep file's order (``[set]`` excluded).
-    raw : dict
-        The scene as parsed TOML with every override applied.
+    common : dict
+        The base scene as parsed TOML with ``[set]`` applied (shared by every
+        case of a sweep; :attr:`raw` adds this case's overrides).
     source : str
         Where the base scene came from (for messages and ``summary.json``).
     base : str or None
@@ -81,10 +89,15 @@ class Case:
 
     index: int
     overrides: dict
-    raw: dict = field(repr=False)
+    common: dict = field(repr=False, compare=False)
     source: str
     base: str | None
     scene_hash: str
+
+    @property
+    def raw(self) -> dict:
+        """The scene as parsed TOML with every override applied (a fresh copy)."""
+        return apply_overrides(self.common, self.overrides)
 
     @property
     def case_id(self) -> str:
@@ -93,7 +106,7 @@ class Case:
 
     def scene(self) -> Scene:
         """The validated scene of this case."""
-        return scene_from_dict(copy.deepcopy(self.raw), self.source, Path(self.base) if self.base else None)
+        return scene_from_dict(self.raw, self.source, Path(self.base) if self.base else None)
 
 
 @dataclass
@@ -220,9 +233,50 @@ def scene_hash(scene: Scene) -> str:
             f = Path(m if kind == "file" else m["file"])
             if not f.is_absolute() and scene.data["base"]:
                 f = Path(scene.data["base"]) / f
-            d["mesh_content_sha256"] = hashlib.sha256(f.read_bytes()).hexdigest() if f.is_file() else None
+            d["mesh_content_sha256"] = _file_sha256(str(f.resolve()), *_stamp(f)) if f.is_file() else None
     text = json.dumps(d, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _stamp(f: Path) -> tuple[int, int]:
+    st = f.stat()
+    return st.st_mtime_ns, st.st_size
+
+
+@functools.lru_cache(maxsize=64)
+def _file_sha256(path: str, mtime_ns: int, size: int) -> str:
+    """SHA-256 of a file's content (cached by path, modification time and size: a sweep's cases share one mesh)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("nan" if v != v else "inf" if v > 0 else "-inf")
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{json.dumps(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    raise TypeError(f"no TOML spelling for {type(v).__name__}")
+
+
+def scene_toml(raw: dict) -> str | None:
+    """TOML text of a parsed scene (one line per top-level table, inline tables), or None.
+
+    The text is checked to parse back to ``raw`` exactly; a value it cannot
+    spell (a NaN, a date) gives None. A case's run directory records this
+    text, so that ``--resume`` can rebuild the case's scene from it.
+    """
+    try:
+        text = "".join(f"{json.dumps(k)} = {_toml_value(v)}\n" for k, v in raw.items())
+        return text if tomllib.loads(text) == raw else None
+    except (TypeError, tomllib.TOMLDecodeError):
+        return None
 
 
 # ---- locating keys in the sweep text ----------------------------------------------------------
@@ -374,23 +428,36 @@ def _sections(ctx: _Ctx, raw: dict) -> dict:
     return out
 
 
-def _expand(grid: dict, zipped: dict) -> list[dict]:
-    """Case overrides: the product of the grid lists times the zipped rows."""
+def count_cases(grid: dict, zipped: dict) -> int:
+    """Number of cases: the product of the grid list lengths times the zip length (without expanding them)."""
+    n = math.prod(len(v) for v in grid.values())
+    return n * (len(next(iter(zipped.values()))) if zipped else 1)
+
+
+def _expand(grid: dict, zipped: dict) -> Iterator[dict]:
+    """Case overrides, one at a time: the product of the grid lists times the zipped rows."""
     gk = list(grid)
-    rows = [dict(zip(gk, combo)) for combo in itertools.product(*grid.values())] if gk else [{}]
-    if zipped:
-        n = len(next(iter(zipped.values())))
-        zrows = [{k: v[i] for k, v in zipped.items()} for i in range(n)]
-        rows = [{**g, **z} for g in rows for z in zrows]
-    return rows
+    n = len(next(iter(zipped.values()))) if zipped else 0
+    for combo in itertools.product(*grid.values()):
+        g = dict(zip(gk, combo))
+        if not zipped:
+            yield g
+        for i in range(n):
+            yield {**g, **{k: v[i] for k, v in zipped.items()}}
 
 
 def _table_of(key: str, sec: dict) -> str:
     return next((t for t in ("grid", "zip", "set") if key in sec[t]), "set")
 
 
-def parse_sweep(text: str, source: str = "<sweep>", base: Path | None = None) -> SweepSpec:
+def parse_sweep(text: str, source: str = "<sweep>", base: Path | None = None, *,
+                max_cases: int = DEFAULT_MAX_CASES, progress: bool = False,
+                log: Callable[[str], None] | None = None) -> SweepSpec:
     """Parse and validate sweep TOML text; every case's scene is validated too.
+
+    The number of cases is known (and given to ``log``) before any case is
+    expanded; the cases are then expanded and validated one at a time (a
+    tqdm bar on stderr with ``progress``, shown after half a second).
 
     Parameters
     ----------
@@ -399,6 +466,12 @@ def parse_sweep(text: str, source: str = "<sweep>", base: Path | None = None) ->
         Name used in error messages (the file path).
     base : Path, optional
         Folder a relative scene path is resolved against.
+    max_cases : int
+        Refuse a sweep of more cases (``0``: no limit).
+    progress : bool
+        Progress bar over the validation.
+    log : callable, optional
+        Receives the one-line count of cases before validation starts.
 
     Raises
     ------
@@ -411,7 +484,48 @@ def parse_sweep(text: str, source: str = "<sweep>", base: Path | None = None) ->
         raise SweepError(f"{source}: not valid TOML: {e}") from None
     sec = _sections(ctx, raw)
     sw = sec["sweep"]
-    src = sw["scene"]
+    name = _sweep_name(ctx, sw, source)
+    n = count_cases(sec["grid"], sec["zip"])
+    shape = " x ".join([str(len(v)) for v in sec["grid"].values()] + ([str(len(next(iter(sec["zip"].values()))))
+                                                                        + " zipped"] if sec["zip"] else []))
+    if log is not None:
+        log(f"sweep {name}: {n} cases ({shape or 'no grid or zip'})")
+    if max_cases < 0:
+        raise SweepError(f"--max-cases must be >= 0 (0: no limit), got {max_cases}")
+    if max_cases and n > max_cases:
+        raise ctx.fail("grid" if sec["grid"] else "zip", None,
+                       f"the sweep has {n:,} cases ({shape}), over --max-cases {max_cases:,}: split it, or pass "
+                       f"--max-cases 0 (max_cases=0) to validate and run it anyway")
+    scene, label = _base_scene(ctx, sw["scene"], base)
+    common = _apply_set(ctx, scene.raw, sec["set"])
+    scene_base = Path(scene.data["base"]) if scene.data["base"] else None
+    cases = []
+    from tqdm import tqdm
+
+    with tqdm(total=n, unit="case", desc="validating", disable=not progress, delay=0.5, file=sys.stderr,
+              dynamic_ncols=True) as bar:
+        for i, ov in enumerate(_expand(sec["grid"], sec["zip"])):
+            sc = _case_scene(ctx, sec, common, ov, i, label, scene_base)
+            cases.append(Case(i, ov, common, label, sc.data["base"], scene_hash(sc)))
+            bar.update(1)
+    return SweepSpec(name, Path(source) if source != "<sweep>" else None, text, sw["scene"], sec["set"],
+                     sec["grid"], sec["zip"], sec["collect"], sec["derived"], cases)
+
+
+def _sweep_name(ctx: _Ctx, sw: dict, source: str) -> str:
+    """``[sweep] name`` or the file's stem, a plain file name (the rule of run names)."""
+    given = sw.get("name")
+    name = given or (Path(source).stem if source != "<sweep>" else "sweep")
+    why = plain_name_problem(name, "sweeps")
+    if why:
+        if given:
+            raise ctx.fail("sweep", "name", why)
+        raise SweepError(f"{ctx.source}: the sweep name taken from the file name {why}; give [sweep] name")
+    return name
+
+
+def _base_scene(ctx: _Ctx, src: str, base: Path | None) -> tuple[Scene, str]:
+    """The base scene and its label in messages (as scene errors name it)."""
     p = Path(src)
     is_path = p.suffix == ".toml" or "/" in src
     if base is not None and is_path and not p.is_absolute():
@@ -421,30 +535,38 @@ def parse_sweep(text: str, source: str = "<sweep>", base: Path | None = None) ->
         scene = load_scene(src)
     except (SceneError, FileNotFoundError) as e:
         raise ctx.fail("sweep", "scene", str(e)) from None
-    label = src if is_path else f"{src}.toml (built-in)"  # as scene errors name it
-    cases = []
-    for i, ov in enumerate(_expand(sec["grid"], sec["zip"])):
+    return scene, (src if is_path else f"{src}.toml (built-in)")
+
+
+def _apply_set(ctx: _Ctx, raw: dict, overrides: dict) -> dict:
+    """The base scene with ``[set]`` applied, key by key (an error names the key that failed)."""
+    out = raw
+    for k, v in overrides.items():
         try:
-            r = apply_overrides(scene.raw, sec["set"])
+            out = apply_overrides(out, {k: v})
         except KeyError as e:
-            k = next(iter(sec["set"]))
             raise ctx.fail("set", k, e.args[0]) from None
-        for k, v in ov.items():
+    return out if overrides else copy.deepcopy(raw)
+
+
+def _case_scene(ctx: _Ctx, sec: dict, common: dict, ov: dict, i: int, label: str, base: Path | None) -> Scene:
+    """The validated scene of case ``i`` (errors name the table, line and key of the override at fault)."""
+    try:
+        r = apply_overrides(common, ov)
+    except KeyError:
+        r = common
+        for k, v in ov.items():  # again key by key, to name the one that fails
             try:
                 r = apply_overrides(r, {k: v})
             except KeyError as e:
                 raise ctx.fail(_table_of(k, sec), k, e.args[0]) from None
-        try:
-            sc = scene_from_dict(r, label, Path(scene.data["base"]) if scene.data["base"] else None)
-        except SceneError as e:
-            bad = _culprit(str(e), {**sec["set"], **ov})
-            tab = _table_of(bad, sec) if bad else "sweep"
-            shown = f" = {ov[bad]!r}" if bad in ov else ""
-            raise ctx.fail(tab, bad if bad else "scene", f"case {i}{shown}: {e}") from None
-        cases.append(Case(i, ov, r, label, sc.data["base"], scene_hash(sc)))
-    name = sw.get("name") or (Path(source).stem if source != "<sweep>" else "sweep")
-    return SweepSpec(name, Path(source) if source != "<sweep>" else None, text, sw["scene"], sec["set"],
-                     sec["grid"], sec["zip"], sec["collect"], sec["derived"], cases)
+    try:
+        return scene_from_dict(r, label, base)
+    except SceneError as e:
+        bad = _culprit(str(e), {**sec["set"], **ov})
+        tab = _table_of(bad, sec) if bad else "sweep"
+        shown = f" = {ov[bad]!r}" if bad in ov else ""
+        raise ctx.fail(tab, bad if bad else "scene", f"case {i}{shown}: {e}") from None
 
 
 def _culprit(message: str, overrides: dict) -> str | None:
@@ -462,8 +584,8 @@ def _culprit(message: str, overrides: dict) -> str | None:
     return best
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Load and validate a sweep file.
+def load_sweep(path: str | Path, **kw: Any) -> SweepSpec:
+    """Load and validate a sweep file (keywords: those of :func:`parse_sweep`).
 
     Raises
     ------
@@ -472,4 +594,4 @@ def load_sweep(path: str | Path) -> SweepSpec:
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"no such sweep file: {p}")
-    return parse_sweep(p.read_text(), str(p), p.parent)
+    return parse_sweep(p.read_text(), str(p), p.parent, **kw)
