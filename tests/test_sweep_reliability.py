@@ -188,6 +188,27 @@ def test_failed_start_does_not_block_the_retry(tmp_path):
         run_serial(spec, out)
 
 
+def test_a_sweep_killed_before_its_marker_does_not_block(tmp_path):
+    """Killed between creating its folder and renaming its marker into place: a lock file and a
+    temporary marker are all it left. Both a new sweep and --resume start it; a user's file
+    beside them still makes the folder foreign."""
+    spec = load_sweep(_write(tmp_path))
+    for resume in (False, True):
+        out = tmp_path / f"out{resume}"
+        out.mkdir()
+        (out / ".ductile-lock").write_text("4242\n")  # the dead holder's (no process holds its flock)
+        (out / ".tmpsweep0123abcd-4242-.ductile-sweep").write_text("{")
+        res = run_serial(spec, out, resume=resume)
+        assert res.ran == 2 and res.failed == 0
+        assert not [p.name for p in out.iterdir() if p.name.startswith(".tmp")]
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / ".ductile-lock").write_text("1\n")
+    (user / "data.csv").write_text("1\n")
+    with pytest.raises(CommandError, match="was not created by `ductile sweep`"):
+        run_serial(spec, user)
+
+
 # ---- H5: a huge grid is counted, bounded and validated with progress -----------------------------
 def _grid(n: int) -> str:
     return TINY.replace('"time.duration" = [2e-4, 4e-4]',

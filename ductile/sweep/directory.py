@@ -66,6 +66,16 @@ def _read(path: Path) -> dict:
     return d
 
 
+def _leftover(name: str) -> bool:
+    """A file a sweep leaves in its folder outside the manifest: the lock, a temporary of a killed sweep."""
+    return name == LOCK_NAME or name.startswith(".tmpsweep")
+
+
+def _empty(path: Path) -> bool:
+    """Nothing in ``path`` but a sweep's leftovers (a sweep killed before its marker was in place)."""
+    return all(_leftover(e.name) for e in path.iterdir())
+
+
 def _case_entries(marker: dict) -> list[str]:
     return [r for r in marker["manifest"] if r.startswith(f"{_CASES}/") and r != f"{_CASES}/"]
 
@@ -76,7 +86,8 @@ def check_sweep_target(path: str | os.PathLike, resume: bool) -> str:
     Returns
     -------
     str
-        ``"create"`` (does not exist), ``"use"`` (an empty folder),
+        ``"create"`` (does not exist), ``"use"`` (an empty folder, or one
+        holding only a killed sweep's lock file and temporaries; also with ``resume``),
         ``"restart"`` (a sweep directory without any case yet) or
         ``"resume"`` (a sweep directory, with ``resume``).
 
@@ -98,6 +109,8 @@ def check_sweep_target(path: str | os.PathLike, resume: bool) -> str:
     if resume:
         if not path.exists():
             raise CommandError(f"{path} does not exist: nothing to resume (run the sweep without --resume)")
+        if _empty(path):
+            return "use"  # nothing to lose: --resume of a sweep killed before its marker starts it
         marker = _read(path)
         foreign = _foreign_cases(path, marker)
         if foreign:
@@ -106,7 +119,7 @@ def check_sweep_target(path: str | os.PathLike, resume: bool) -> str:
         return "resume"
     if not path.exists():
         return "create"
-    if not any(e.name != LOCK_NAME for e in path.iterdir()):
+    if _empty(path):
         return "use"
     if not (path / SWEEP_MARKER).exists():
         raise CommandError(f"{path} is not empty and was not created by `ductile sweep` (no {SWEEP_MARKER} "
@@ -197,6 +210,9 @@ class SweepDirectory:
                 self = cls(path, _read(path), lock=lock if own_lock else None)
                 self.tidy()
                 return self
+            for e in os.scandir(path):  # temporaries of a sweep killed before its marker was in place
+                if e.name.startswith(".tmpsweep") and e.is_file(follow_symlinks=False):
+                    os.unlink(e.path)
             return cls(path, {"sweep_id": uuid.uuid4().hex, "name": name, "manifest": []}, created=created,
                        lock=lock if own_lock else None)
         except BaseException:

@@ -133,6 +133,12 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
             what = " or ".join(f"{c} <= 0" for c, on in ((x, logx), (y, logy)) if on)
             report(f"{label}: left out {n} of {n + left} points with {what} (a log axis cannot show them)"
                    + ("; the fitted slope uses the other " + str(left) if logx and logy else ""))
+    out = _output(sweep_dir, x, y, hue, output)
+    return out, _draw(groups, dropped, x, y, logx, logy, f"{Path(sweep_dir).resolve().name}: {y} vs {x}", out)
+
+
+def _draw(groups: dict, dropped: dict, x: str, y: str, logx: bool, logy: bool, title: str, out: Path) -> dict:
+    """Draw the groups into ``out``; returns the fitted log-log slope of each group (both axes log)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -140,33 +146,32 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
 
     fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
     slopes = {}
-    for i, (label, pts) in enumerate(groups.items()):
-        pts.sort()
-        px, py = np.array(pts).T
-        color = f"C{i % 10}"
-        lab = label
-        if logx and logy and len(pts) >= 2 and len(set(px)) >= 2:
-            k, c0 = fit_slope(px, py)
-            slopes[label] = k
-            xx = np.geomspace(px.min(), px.max(), 20)
-            ax.plot(xx, np.exp(c0) * xx**k, "-", color=color, lw=1, alpha=0.7)
-            lab = f"{label}: slope {k:.3g}" + (f" ({dropped[label]} points <= 0 left out)" if dropped.get(label)
-                                                else "")
-        ax.plot(px, py, "o" if logx and logy else "o-", color=color, label=lab)
-    ax.set_xscale("log" if logx else "linear")
-    ax.set_yscale("log" if logy else "linear")
-    ax.set_xlabel(_label(x))
-    ax.set_ylabel(_label(y))
-    ax.set_title(f"{Path(sweep_dir).resolve().name}: {y} vs {x}")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = _output(sweep_dir, x, y, hue, output)
     try:
+        for i, (label, pts) in enumerate(groups.items()):
+            pts.sort()
+            px, py = np.array(pts).T
+            color = f"C{i % 10}"
+            lab = label
+            if logx and logy and len(pts) >= 2 and len(set(px)) >= 2:
+                k, c0 = fit_slope(px, py)
+                slopes[label] = k
+                xx = np.geomspace(px.min(), px.max(), 20)
+                ax.plot(xx, np.exp(c0) * xx**k, "-", color=color, lw=1, alpha=0.7)
+                lab = f"{label}: slope {k:.3g}" + (f" ({dropped[label]} points <= 0 left out)"
+                                                    if dropped.get(label) else "")
+            ax.plot(px, py, "o" if logx and logy else "o-", color=color, label=lab)
+        ax.set_xscale("log" if logx else "linear")
+        ax.set_yscale("log" if logy else "linear")
+        ax.set_xlabel(_label(x))
+        ax.set_ylabel(_label(y))
+        ax.set_title(title)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
         fig.savefig(out)
     finally:
         plt.close(fig)
-    return out, slopes
+    return slopes
 
 
 def _groups(rows: list[dict], x: str, y: str, hue: str | None, logx: bool,
