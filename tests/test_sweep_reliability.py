@@ -129,6 +129,21 @@ def test_resume_never_deletes_a_file_in_a_case_folder_it_did_not_write(tmp_path)
     assert (case / "notes.txt").read_text() == "mine\n"
 
 
+def test_resume_after_a_kill_before_the_case_marker(tmp_path):
+    """SIGKILL between a case's folder and its run's marker (the fault-injection study found it):
+    the folder holds only the run's temporary marker; --resume runs the case instead of refusing it."""
+    spec = load_sweep(_write(tmp_path))
+    out = tmp_path / "out"
+    run_serial(spec, out)
+    case = out / "cases" / "0001"
+    for f in case.iterdir():
+        f.unlink()
+    (case / f".tmp1234abcd-999-{MARKER}").write_text('{"format": 1')
+    res = run_serial(spec, out, resume=True)
+    assert (res.ran, res.resumed, res.failed) == (1, 1, 0)
+    assert [p.name for p in case.iterdir() if p.name.startswith(".tmp")] == []
+
+
 @pytest.mark.parametrize("name", ["../../x", "/tmp/abs", "..", "a\\b"])
 def test_sweep_name_is_not_a_path(tmp_path, name):
     p = _write(tmp_path, TINY.replace('name = "tiny"', f"name = {json.dumps(name)}"))

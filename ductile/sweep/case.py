@@ -142,6 +142,25 @@ def _resumable(out: Path, case: Case) -> bool:
     return scene_hash(sc) == case.scene_hash
 
 
+def _unstarted(out: Path) -> None:
+    """Remove what a run killed before its marker was in place left in the case folder (its temporary marker).
+
+    Only when the folder has no run marker and holds nothing else: the sweep owns the case folder,
+    and such a file can only be the case's own run's; anything else is left for the run's refusal.
+    """
+    from ..output.lock import LOCK_NAME
+    from ..output.ownership import MARKER
+
+    if not out.is_dir() or out.is_symlink() or (out / MARKER).exists():
+        return
+    entries = list(out.iterdir())
+    mine = [e for e in entries if e.is_file() and not e.is_symlink()
+            and (e.name == LOCK_NAME or (e.name.startswith(".tmp") and e.name.endswith(f"-{MARKER}")))]
+    if len(mine) == len(entries):
+        for e in mine:
+            e.unlink()
+
+
 def _execute(case: Case, out: Path) -> tuple[dict | None, bool]:
     """Run the case into ``out`` (continued from its checkpoint when it can be): its summary, and whether resumed.
 
@@ -152,6 +171,7 @@ def _execute(case: Case, out: Path) -> tuple[dict | None, bool]:
 
     summary = None
     resumed = False
+    _unstarted(out)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # recorded in summary.json's "warnings"
         if _resumable(out, case):
