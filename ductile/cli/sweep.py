@@ -29,14 +29,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("target", metavar="SWEEP.toml", help="sweep file (or `plot`, then SWEEP_DIR)")
     p.add_argument("sweep_dir", nargs="?", metavar="SWEEP_DIR", help=argparse.SUPPRESS)
     p.add_argument("-o", "--output", metavar="SWEEP_DIR",
-                   help="sweep directory (default: sweeps/<sweep name>); with plot: the PNG")
+                   help="sweep directory (default: sweeps/<sweep name>; only a folder the sweep created, or an "
+                        "empty one); with plot: the PNG, or a folder to write it into")
     run = p.add_argument_group("running a sweep")
     run.add_argument("--scheduler", metavar="ADDRESS", help="submit to a running Dask scheduler (tcp://HOST:PORT) "
                      "instead of starting a local cluster; workers need SWEEP_DIR on shared storage")
     run.add_argument("--workers", type=int, metavar="N", help="worker processes of the local cluster "
                      "(default: the machine's cores)")
     run.add_argument("--resume", action="store_true", help="keep cases whose run directory holds a completed "
-                     "summary.json with the same effective scene hash; run the others")
+                     "summary.json with the same effective scene hash (their results collected again); run the "
+                     "others, an interrupted case from its checkpoint")
     run.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS, metavar="N",
                      help=f"refuse the sweep when any case is planned at more than N time steps, as `ductile run "
                           f"--max-steps` (default: {DEFAULT_MAX_STEPS:,}; 0: no limit and no planning)")
