@@ -331,6 +331,26 @@ def test_ctrl_c_stops_cleanly_and_resume_continues_from_the_checkpoint(tmp_path,
     _same_run(case, ref / "cases" / "0000")
 
 
+def test_sigterm_stops_the_driver_and_its_workers(tmp_path):
+    """SIGTERM to the driver alone (a batch system's stop): the same clean stop as Ctrl-C, exit 143,
+    and no worker process is left running the case on its own (it would race a --resume)."""
+    import psutil
+
+    p = _write(tmp_path, LONG)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "ductile", "sweep", str(p), "-o", str(out), "--workers", "1",
+                             "--quiet"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for(out / "cases" / "0000" / "checkpoint.npz", proc)
+    children = psutil.Process(proc.pid).children(recursive=True)
+    assert children
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err and f"-o {out} --resume` continues" in err
+    gone, alive = psutil.wait_procs(children, timeout=20)
+    assert not alive, alive
+
+
 def test_second_writer_is_refused_and_a_killed_sweep_resumes(tmp_path, long_reference, capsys):
     """Two processes: a serial sweep, killed with SIGKILL while its case 0 runs, and a second sweep.
 

@@ -25,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "`ductile sweep plot SWEEP_DIR` draws one column against another. Exit status: 0 when every "
                     "case ran, 3 when some case failed (it is in the table with its error), 2 on bad input or a "
                     "case `ductile run` would refuse (checked for every case before any runs), 130 on Ctrl-C "
-                    "(--resume continues).")
+                    "and 143 on SIGTERM (--resume continues).")
     p.add_argument("target", metavar="SWEEP.toml", help="sweep file (or `plot`, then SWEEP_DIR)")
     p.add_argument("sweep_dir", nargs="?", metavar="SWEEP_DIR", help=argparse.SUPPRESS)
     p.add_argument("-o", "--output", metavar="SWEEP_DIR",
@@ -104,7 +104,7 @@ def _run(args: argparse.Namespace) -> int:
                   f"checkpoints)", file=sys.stderr)
         else:
             print("ductile sweep: interrupted before any case ran; nothing was written", file=sys.stderr)
-        return 130
+        return 128 + getattr(e, "signum", 2)
     print(f"sweep {spec.name}: {len(res.rows)} cases ({res.ran} run, {res.resumed} resumed, {res.failed} failed) "
           f"in {res.wall_time:.1f} s on {res.workers} workers")
     for r in [r for r in res.rows if r["status"] != "ok"][:5]:

@@ -51,7 +51,11 @@ class SweepInterrupted(DuctileError):
         The sweep directory (None when it was not created yet).
     done, total : int
         Cases in the table, and cases of the sweep.
+    signum : int
+        The signal (SIGINT unless SIGTERM was seen).
     """
+
+    signum: int = 2
 
     def __init__(self, path: Path | None, done: int, total: int) -> None:
         where = (f"{done} of {total} cases are in {path}/results.jsonl; `ductile sweep ... -o {path} --resume` "
@@ -335,7 +339,7 @@ def run_sweep(spec: SweepSpec, sweep_dir: str | os.PathLike, *, scheduler: str |
         SIGINT or SIGTERM.
     """
     log = log or (lambda m: print(m, file=sys.stderr))
-    with _locked(sweep_dir, resume) as lock:
+    with _locked(sweep_dir, resume) as lock, _term_as_interrupt() as got:
         rows, todo = _split(spec, sweep_dir, resume)
         res = SweepResult(resumed=len(rows))
         if not todo:
@@ -345,9 +349,38 @@ def run_sweep(spec: SweepSpec, sweep_dir: str | os.PathLike, *, scheduler: str |
             done.release()
             log(f"sweep {spec.name}: all {len(spec.cases)} cases already complete in {done.path}")
             return res
-        _distributed(spec, sweep_dir, resume, todo, rows, res, lock, scheduler, workers, progress, log, client,
-                     max_steps)
+        try:
+            _distributed(spec, sweep_dir, resume, todo, rows, res, lock, scheduler, workers, progress, log, client,
+                         max_steps)
+        except SweepInterrupted as e:
+            e.signum = got[0] if got else e.signum
+            raise
     return res
+
+
+@contextlib.contextmanager
+def _term_as_interrupt() -> Iterator[list[int]]:
+    """SIGTERM stops the sweep as Ctrl-C does: table written, cluster closed (main thread only).
+
+    Yields the list that receives the signal number once SIGTERM came.
+    """
+    import signal
+    import threading
+
+    got: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+
+    def on_term(signum, frame):
+        got.append(signum)
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield got
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def _distributed(spec: SweepSpec, sweep_dir: str | os.PathLike, resume: bool, todo: list, rows: dict,
