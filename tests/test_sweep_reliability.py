@@ -332,8 +332,9 @@ def test_ctrl_c_stops_cleanly_and_resume_continues_from_the_checkpoint(tmp_path,
 
 
 def test_sigterm_stops_the_driver_and_its_workers(tmp_path):
-    """SIGTERM to the driver alone (a batch system's stop): the same clean stop as Ctrl-C, exit 143,
-    and no worker process is left running the case on its own (it would race a --resume)."""
+    """SIGTERM to the driver alone (a batch system's stop): the same clean stop as Ctrl-C, exit 143
+    with the --resume line, and no worker process is left running the case on its own (it would
+    race a --resume)."""
     import psutil
 
     p = _write(tmp_path, LONG)
