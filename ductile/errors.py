@@ -26,6 +26,8 @@ class                              raised when
 :class:`TopologyError`             incremental topology disagrees with a rebuild
 :class:`RunInterrupted`            SIGINT or SIGTERM asked a run to stop (it stops
                                    cleanly at a step boundary, with a checkpoint)
+:class:`SweepInterrupted`          SIGINT or SIGTERM stopped a sweep (its table holds
+                                   the cases that finished; ``--resume`` continues)
 =================================  =================================================
 
 :class:`StepTooLargeWarning` (a user step above the stable bound) and
@@ -34,6 +36,8 @@ the warning classes.
 """
 
 from __future__ import annotations
+
+import os
 
 __all__ = [
     "DuctileError",
@@ -50,6 +54,7 @@ __all__ = [
     "SimulationError",
     "TopologyError",
     "RunInterrupted",
+    "SweepInterrupted",
     "StepTooLargeWarning",
     "MixedMeshWarning",
 ]
@@ -184,6 +189,29 @@ class RunInterrupted(DuctileError):
 
         super().__init__(f"interrupted by {signal.Signals(signum).name}")
         self.signum = signum
+
+
+class SweepInterrupted(DuctileError):
+    """SIGINT (Ctrl-C) or SIGTERM stopped a sweep; the table holds the cases that finished.
+
+    Attributes
+    ----------
+    path : path or None
+        The sweep directory (None when it was not created yet).
+    done, total : int
+        Cases in the table, and cases of the sweep.
+    signum : int
+        The signal (SIGINT unless SIGTERM was seen).
+    """
+
+    signum: int = 2
+
+    def __init__(self, path: os.PathLike | str | None, done: int, total: int) -> None:
+        where = (f"{done} of {total} cases are in {path}/results.jsonl; `ductile sweep ... -o {path} --resume` "
+                 f"continues (interrupted cases from their checkpoints)") if path is not None else \
+            "before any case ran; nothing was written"
+        super().__init__(f"interrupted: {where}")
+        self.path, self.done, self.total = path, done, total
 
 
 class StepTooLargeWarning(UserWarning):

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator
 
-from ..errors import CommandError, DuctileError
+from ..errors import CommandError, SweepInterrupted
 from ..output.lock import DirectoryLock
 from ..plan import DEFAULT_MAX_STEPS, format_duration
 from .case import CASES_DIR, completed_row, plan_case, run_case
@@ -40,29 +40,6 @@ from .table import write_table
 
 __all__ = ["SweepResult", "SweepInterrupted", "run_sweep", "run_serial", "prepare_sweep_dir", "column_order",
            "plan_cases"]
-
-
-class SweepInterrupted(DuctileError):
-    """SIGINT (Ctrl-C) or SIGTERM stopped a sweep; the table holds the cases that finished.
-
-    Attributes
-    ----------
-    path : Path or None
-        The sweep directory (None when it was not created yet).
-    done, total : int
-        Cases in the table, and cases of the sweep.
-    signum : int
-        The signal (SIGINT unless SIGTERM was seen).
-    """
-
-    signum: int = 2
-
-    def __init__(self, path: Path | None, done: int, total: int) -> None:
-        where = (f"{done} of {total} cases are in {path}/results.jsonl; `ductile sweep ... -o {path} --resume` "
-                 f"continues (interrupted cases from their checkpoints)") if path is not None else \
-            "before any case ran; nothing was written"
-        super().__init__(f"interrupted: {where}")
-        self.path, self.done, self.total = path, done, total
 
 
 @dataclass
