@@ -19,11 +19,15 @@ class                              raised when
 :class:`ParamError`                a run parameter is refused (table and key)
 :class:`ConditionConflictError`    two kinematic conditions prescribe one node component
 :class:`CommandError`              a command-line request cannot be carried out
+:class:`DirectoryLockedError`      another process writes the directory (a CommandError;
+                                   names the directory and the holder's pid)
 :class:`NonFiniteError`            a NaN or infinity appeared (element, step)
 :class:`SimulationError`           a run cannot go on (NaN, inverted element)
 :class:`TopologyError`             incremental topology disagrees with a rebuild
 :class:`RunInterrupted`            SIGINT or SIGTERM asked a run to stop (it stops
                                    cleanly at a step boundary, with a checkpoint)
+:class:`SweepInterrupted`          SIGINT or SIGTERM stopped a sweep (its table holds
+                                   the cases that finished; ``--resume`` continues)
 =================================  =================================================
 
 :class:`StepTooLargeWarning` (a user step above the stable bound),
@@ -33,6 +37,8 @@ are the warning classes.
 """
 
 from __future__ import annotations
+
+import os
 
 __all__ = [
     "DuctileError",
@@ -44,10 +50,12 @@ __all__ = [
     "ParamError",
     "ConditionConflictError",
     "CommandError",
+    "DirectoryLockedError",
     "NonFiniteError",
     "SimulationError",
     "TopologyError",
     "RunInterrupted",
+    "SweepInterrupted",
     "StepTooLargeWarning",
     "MixedMeshWarning",
     "CoarseMeshWarning",
@@ -114,6 +122,23 @@ class CommandError(DuctileError):
     """An expected failure of a command: printed as one line, exit code 2."""
 
 
+class DirectoryLockedError(CommandError):
+    """A run directory or sweep folder is locked by another writing process.
+
+    Attributes
+    ----------
+    path : str or None
+        The locked directory.
+    pid : int or None
+        The holder's process id (None when it could not be read).
+    """
+
+    def __init__(self, message: str, path: object = None, pid: int | None = None) -> None:
+        super().__init__(message)
+        self.path = None if path is None else str(path)
+        self.pid = pid
+
+
 class NonFiniteError(DuctileError, FloatingPointError):
     """A NaN or infinity appeared; the message says where (element, step).
 
@@ -166,6 +191,29 @@ class RunInterrupted(DuctileError):
 
         super().__init__(f"interrupted by {signal.Signals(signum).name}")
         self.signum = signum
+
+
+class SweepInterrupted(DuctileError):
+    """SIGINT (Ctrl-C) or SIGTERM stopped a sweep; the table holds the cases that finished.
+
+    Attributes
+    ----------
+    path : path or None
+        The sweep directory (None when it was not created yet).
+    done, total : int
+        Cases in the table, and cases of the sweep.
+    signum : int
+        The signal (SIGINT unless SIGTERM was seen).
+    """
+
+    signum: int = 2
+
+    def __init__(self, path: os.PathLike | str | None, done: int, total: int) -> None:
+        where = (f"{done} of {total} cases are in {path}/results.jsonl; `ductile sweep ... -o {path} --resume` "
+                 f"continues (interrupted cases from their checkpoints)") if path is not None else \
+            "before any case ran; nothing was written"
+        super().__init__(f"interrupted: {where}")
+        self.path, self.done, self.total = path, done, total
 
 
 class StepTooLargeWarning(UserWarning):
