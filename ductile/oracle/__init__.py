@@ -1,15 +1,16 @@
 """Oracles for other implementations: JSON in, JSON out.
 
-``element``     per-element kernels (:func:`ductile.oracle.element.element_oracle`)
-``separation``  per-node separation tensors of a mesh (:func:`ductile.oracle.separation.separation_oracle`)
-``fracture``    one fracture event (:func:`ductile.oracle.fracture.fracture_oracle`)
-``compare``     two outputs under the tolerance rule, fracture outputs canonically
-                (:mod:`._fracture_check`: the strict checks of a fracture output;
-                :mod:`._fracture_compare`: the numbering-free comparison)
-``conform``     ``ductile oracle conform``: certify another implementation (golden files and
-                the seeded cases of :mod:`.cases`)
-``_json``       the strict JSON reading, checking and writing they share
-``_schema``     the strict validator of the schema subset their schemas use
+* ``element``: per-element kernels (:func:`ductile.oracle.element.element_oracle`);
+* ``separation``: per-node separation tensors of a mesh
+  (:func:`ductile.oracle.separation.separation_oracle`);
+* ``fracture``: one fracture event (:func:`ductile.oracle.fracture.fracture_oracle`);
+* ``compare``: two outputs under the tolerance rule, fracture outputs canonically
+  (``_fracture_check``: the strict checks of a fracture output; ``_fracture_compare``:
+  the numbering-free comparison);
+* ``conform``: ``ductile oracle conform``, certify another implementation (golden files
+  and the seeded cases of ``cases``);
+* ``_json``: the strict JSON reading, checking and writing they share;
+* ``_schema``: the strict validator of the schema subset their schemas use.
 
 The command line is :mod:`ductile.cli.oracle`; the contracts are in
 ``docs/oracle-element.md``, ``docs/oracle-separation.md``, ``docs/oracle-fracture.md``,
