@@ -25,6 +25,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import OracleInputError
+from ._fields import compare_fields
 from ._fracture_check import check_fracture_output
 
 __all__ = ["compare_fracture", "match_nodes", "MATCH_RTOL"]
@@ -215,7 +216,6 @@ def _elements(E: Mapping[str, np.ndarray], G: Mapping[str, np.ndarray], match: n
 
 def _coords(E: Mapping[str, np.ndarray], G: Mapping[str, np.ndarray], match: np.ndarray,
             rtol: float) -> tuple[list[str], float]:
-    from .compare import compare_fields
 
     problems, worst = [], 0.0
     ok = match >= 0
