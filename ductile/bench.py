@@ -23,7 +23,7 @@ run of one case sees, and may be higher; the ratios are those of the
 interleaved samples.
 
 Each simulation case runs with every requested backend (``numpy``, the
-reference path, and ``numba``, the compiled path of :mod:`ductile.fast`).
+reference path, and ``numba``, the compiled path of :mod:`ductile.backends.numba_driver`).
 The result also holds the ratios of the cases measured in the same run, the
 peak memory growth of one fracture-mode step per element (``tracemalloc``;
 it sees numpy's allocations, not numba's), the time per fracture event on a
@@ -110,7 +110,7 @@ def machine_info() -> dict[str, Any]:
     try:
         import numba
 
-        from . import fast  # noqa: F401  (sets the threading layer)
+        from .backends import numba_driver  # noqa: F401  (sets the threading layer)
 
         info["numba"] = numba.__version__
         info["numba_threads"] = int(numba.get_num_threads())
@@ -289,7 +289,7 @@ def bench_events(n_elements: int, n_events: int = 20, seed: int = 0,
 def _numba_compile() -> dict[str, Any] | None:
     """Compile (or load from the on-disk cache) the numba kernels; seconds and cache use."""
     try:
-        from . import fast
+        from .backends import numba_driver as fast
     except ImportError:
         return None
     return fast.warm_up()

@@ -24,6 +24,16 @@ import math
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from .backends.numpy_driver import eigh as _eigh
+from .backends.numpy_driver import largest_eigenvalues as _lmax
+from .backends.numpy_driver import max_abs
+from .backends.numpy_driver import min_heights as _min_heights
+from .kernels import eigen as kq
+from .kernels import elastic as ke
+from .kernels import geometry as kg
+from .kernels import ops
+from .kernels import separation as ksep
+
 __all__ = [
     "max_abs",
     "largest_eigenvalues",
@@ -56,10 +66,6 @@ __all__ = [
 ]
 
 _I3 = np.eye(3)
-#: Elements per chunk of the component-wise kernels (temporaries stay in cache).
-_CHUNK = 4096
-#: A pair of eigenvalues closer than this (relative) counts as repeated in :func:`symmetric_eigh`.
-_PAIR_RTOL = 1e-6
 
 
 def edge_matrix(x: np.ndarray) -> np.ndarray:
@@ -149,7 +155,8 @@ def beta_matrices(rest: np.ndarray) -> np.ndarray:
 
 
 def deformation_gradient(x: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``F = P @ B`` (or ``Fdot = V @ B`` when given velocities).
+    """``F = P @ B`` (or ``Fdot = V @ B`` when given velocities):
+    :func:`ductile.kernels.geometry.deformation_gradient` on the stack.
 
     Parameters
     ----------
@@ -163,42 +170,66 @@ def deformation_gradient(x: np.ndarray, B: np.ndarray) -> np.ndarray:
     (m, 3, 3) array
         ``F[e, a, b] = sum_i x[e, i, a] B[e, i, b]``.
     """
-    # matmul on stacks of small matrices: ~5x faster than einsum for these shapes
-    return np.matmul(np.swapaxes(x, 1, 2), B)
-
-
-_DIAG = (slice(None), [0, 1, 2], [0, 1, 2])
+    dt = _real_or_complex(x, B)
+    x, B = np.broadcast_arrays(np.asarray(x, dtype=dt), np.asarray(B, dtype=dt))
+    lead = x.shape[:-2]
+    xs, Bs = x.reshape(-1, 4, 3), B.reshape(-1, 4, 3)
+    out = np.empty((len(xs), 3, 3), dtype=dt)
+    with ops.ieee():
+        kg.deformation_gradient(xs.transpose(2, 1, 0), _cf(Bs), _cf(out))
+    return out.reshape(lead + (3, 3))
 
 
 def strain(F: np.ndarray) -> np.ndarray:
-    """Paper strain ``eps = F^T F - I`` (twice the Green-Lagrange strain)."""
-    eps = np.matmul(np.swapaxes(F, 1, 2), F)
-    eps[_DIAG] -= 1.0
-    return eps
+    """Paper strain ``eps = F^T F - I`` (twice the Green-Lagrange strain): :func:`ductile.kernels.geometry.strain`."""
+    lead = np.shape(F)[:-2]
+    F, out = _tensors(F)
+    with ops.ieee():
+        kg.strain(_cf(F), _cf(out))
+    return out.reshape(lead + (3, 3))
 
 
 def strain_rate(F: np.ndarray, Fdot: np.ndarray) -> np.ndarray:
-    """Strain rate ``nu = F^T Fdot + Fdot^T F`` (time derivative of eps)."""
-    A = np.matmul(np.swapaxes(F, 1, 2), Fdot)
-    A += np.swapaxes(A, 1, 2).copy()
-    return A
-
-
-def _isotropic(t: np.ndarray, a: float, b: float) -> np.ndarray:
-    """``a tr(t) I + 2 b t`` (one new array, the diagonal updated in place)."""
-    out = (2.0 * b) * t
-    out[_DIAG] += (a * np.trace(t, axis1=1, axis2=2))[:, None]
+    """Strain rate ``nu = F^T Fdot + Fdot^T F``: :func:`ductile.kernels.geometry.strain_rate`."""
+    F, Fd = _tensors(F)[0], _tensors(Fdot)[0]
+    out = np.empty(F.shape, dtype=_real_or_complex(F, Fd))
+    with ops.ieee():
+        kg.strain_rate(_cf(F), _cf(Fd), _cf(out))
     return out
 
 
+def _real_or_complex(*a: np.ndarray) -> np.dtype:
+    """float64, or complex128 when an input is complex (the complex-step derivatives of the tests)."""
+    return np.result_type(*a, np.float64)
+
+
+def _tensors(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``t`` as a float64 (or complex) ``(m, 3, 3)`` stack and an output array of that shape."""
+    t = np.asarray(t)
+    t = t.astype(_real_or_complex(t), copy=False).reshape(-1, 3, 3)
+    return t, np.empty(t.shape, dtype=t.dtype)
+
+
+def _cf(a: np.ndarray) -> np.ndarray:
+    """Component-first view (:func:`ductile.backends.numpy_driver.cf`)."""
+    return np.moveaxis(a, 0, -1)
+
+
 def elastic_stress(eps: np.ndarray, lam: float, mu: float) -> np.ndarray:
-    """``sigma_e = lam tr(eps) I + 2 mu eps`` (paper convention)."""
-    return _isotropic(eps, lam, mu)
+    """``sigma_e = lam tr(eps) I + 2 mu eps`` (paper convention): :func:`ductile.kernels.elastic.svk_stress`."""
+    e, out = _tensors(eps)
+    with ops.ieee():
+        ke.svk_stress(_cf(e), lam, mu, _cf(out))
+    return out.reshape(np.shape(eps))
 
 
 def viscous_stress(nu: np.ndarray, phi: float, psi: float) -> np.ndarray:
-    """``sigma_v = phi tr(nu) I + 2 psi nu``."""
-    return _isotropic(nu, phi, psi)
+    """``sigma_v = phi tr(nu) I + 2 psi nu``: :func:`ductile.kernels.elastic.add_viscous_stress` on zero."""
+    n, _ = _tensors(nu)
+    out = np.zeros(n.shape, dtype=n.dtype)
+    with ops.ieee():
+        ke.add_viscous_stress(_cf(n), phi, psi, _cf(out))
+    return out.reshape(np.shape(nu))
 
 
 def second_piola_kirchhoff(sigma: np.ndarray) -> np.ndarray:
@@ -222,9 +253,10 @@ def cauchy_stress(F: np.ndarray, sigma: np.ndarray) -> np.ndarray:
 
 
 def elastic_energy_density(eps: np.ndarray, lam: float, mu: float) -> np.ndarray:
-    """Energy per rest volume ``lam/8 tr(eps)^2 + mu/4 eps:eps``."""
-    tr = np.trace(eps, axis1=1, axis2=2)
-    return lam / 8.0 * tr**2 + mu / 4.0 * np.einsum("eab,eab->e", eps, eps)
+    """Energy per rest volume ``lam/8 tr(eps)^2 + mu/4 eps:eps``: :func:`ductile.kernels.elastic.elastic_energy_density`."""
+    e, _ = _tensors(eps)
+    with ops.ieee():
+        return np.asarray(ke.elastic_energy_density(_cf(e), lam, mu)).reshape(np.shape(eps)[:-2])
 
 
 def elastic_energy(eps: np.ndarray, vol: np.ndarray, lam: float, mu: float) -> np.ndarray:
@@ -233,7 +265,8 @@ def elastic_energy(eps: np.ndarray, vol: np.ndarray, lam: float, mu: float) -> n
 
 
 def outer_over_norm(a: np.ndarray, atol: float | np.ndarray = 0.0) -> np.ndarray:
-    """``m(a) = a a^T / |a|``, and 0 where ``|a| <= atol`` (a non-finite ``a`` gives non-finite ``m``).
+    """``m(a) = a a^T / |a|``, and 0 where ``|a| <= atol`` (a non-finite ``a`` gives non-finite ``m``):
+    :func:`ductile.kernels.separation.outer_over_norm`.
 
     Parameters
     ----------
@@ -246,115 +279,22 @@ def outer_over_norm(a: np.ndarray, atol: float | np.ndarray = 0.0) -> np.ndarray
     -------
     (..., 3, 3) array
     """
-    a = np.asarray(a)
-    n = np.linalg.norm(a, axis=-1)
-    keep = ~(n <= atol)  # a NaN norm is kept: the NaN must reach the eigenvalue check
-    safe = np.where(keep, n, 1.0)
-    out = a[..., :, None] * a[..., None, :] / safe[..., None, None]
-    return np.where(keep[..., None, None], out, 0.0)
-
-
-def _half_angle(half: np.ndarray, c01: np.ndarray, rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``cos t, sin t`` of the rotation ``t = atan2(c01, half) / 2`` of a 2x2 symmetric block, without trigonometry.
-
-    With ``rad = hypot(half, c01)``: the larger of the two is ``sqrt((rad + |half|) / (2 rad))``
-    (no cancellation), the smaller ``c01 / (2 rad big)``; ``cos t >= 0`` as for the angle in
-    ``(-pi/2, pi/2]``. Rows with ``rad = 0`` give NaN (their pair is repeated: the caller's fallback).
-    """
-    big = np.sqrt((rad + np.abs(half)) / (2.0 * rad))
-    small = c01 / (2.0 * rad * big)
-    pos = half >= 0
-    return np.where(pos, big, np.abs(small)), np.where(pos, small, np.copysign(big, c01))
-
-
-def _closed_form_eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Closed-form eigenpairs of symmetric ``(m, 3, 3)`` blocks (see :func:`symmetric_eigh`).
-
-    Component arithmetic on ``(m,)`` arrays. Returns ascending eigenvalues
-    ``(m, 3)``, eigenvectors as columns ``(m, 3, 3)`` and the mask of rows
-    where the closed form is not trusted.
-    """
-    a00, a11, a22 = a[:, 0, 0].copy(), a[:, 1, 1].copy(), a[:, 2, 2].copy()
-    a01, a02, a12 = a[:, 0, 1].copy(), a[:, 0, 2].copy(), a[:, 1, 2].copy()
-    q = (a00 + a11 + a22) / 3.0
-    b00, b11, b22 = a00 - q, a11 - q, a22 - q
-    p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)
-    det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02)
-    r = np.clip(det / (2.0 * p ** 3), -1.0, 1.0)
-    phi = np.arccos(np.where(p > 0, r, 0.0)) / 3.0
-    # the eigenvalue farthest from the other two: the largest for r >= 0, else the smallest
-    top = r >= 0
-    iso = q + 2.0 * p * np.cos(np.where(top, phi, phi + 2.0 * np.pi / 3.0))
-    # its eigenvector: the longest cross product of two rows of M = A - iso I
-    m00, m11, m22 = a00 - iso, a11 - iso, a22 - iso
-    cx = (a01 * a12 - a02 * m11, a01 * m22 - a02 * a12, m11 * m22 - a12 * a12)
-    cy = (a02 * a01 - m00 * a12, a02 * a02 - m00 * m22, a12 * a02 - a01 * m22)
-    cz = (m00 * m11 - a01 * a01, m00 * a12 - a01 * a02, a01 * a12 - m11 * a02)
-    c2 = [cx[i] * cx[i] + cy[i] * cy[i] + cz[i] * cz[i] for i in range(3)]
-    k0 = (c2[0] >= c2[1]) & (c2[0] >= c2[2])
-    k1 = ~k0 & (c2[1] >= c2[2])
-    best = np.where(k0, c2[0], np.where(k1, c2[1], c2[2]))
-    mn2 = m00 * m00 + m11 * m11 + m22 * m22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)
-    # untrusted: rank of M below 2 to working precision (a repeated eigenvalue:
-    # the deflated direction is not determined), a nearly isotropic block, or
-    # non-finite entries
-    bad = ~(best > (1e-6 * mn2) ** 2) | ~(p > 1e-10 * np.abs(q)) | ~np.isfinite(best)
-    inv = 1.0 / np.sqrt(np.where(bad, 1.0, best))
-    nx = np.where(k0, cx[0], np.where(k1, cx[1], cx[2])) * inv
-    ny = np.where(k0, cy[0], np.where(k1, cy[1], cy[2])) * inv
-    nz = np.where(k0, cz[0], np.where(k1, cz[1], cz[2])) * inv
-    # orthonormal (u, w) spanning the complement of n: Gram-Schmidt of the axis least along n
-    ax, ay, az = np.abs(nx), np.abs(ny), np.abs(nz)
-    j0 = (ax <= ay) & (ax <= az)
-    j1 = ~j0 & (ay <= az)
-    nj = np.where(j0, nx, np.where(j1, ny, nz))
-    ux, uy, uz = j0 - nj * nx, j1 - nj * ny, (~j0 & ~j1) - nj * nz
-    un = 1.0 / np.sqrt(ux * ux + uy * uy + uz * uz)
-    ux, uy, uz = ux * un, uy * un, uz * un
-    wx, wy, wz = ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux
-    # the 2x2 block [u w]^T A [u w], solved in closed form (stable for any gap)
-    Aux, Auy, Auz = a00 * ux + a01 * uy + a02 * uz, a01 * ux + a11 * uy + a12 * uz, a02 * ux + a12 * uy + a22 * uz
-    Awx, Awy, Awz = a00 * wx + a01 * wy + a02 * wz, a01 * wx + a11 * wy + a12 * wz, a02 * wx + a12 * wy + a22 * wz
-    c00 = ux * Aux + uy * Auy + uz * Auz
-    c11 = wx * Awx + wy * Awy + wz * Awz
-    c01 = ux * Awx + uy * Awy + uz * Awz
-    half, mean = 0.5 * (c00 - c11), 0.5 * (c00 + c11)
-    rad = np.hypot(half, c01)
-    cs, sn = _half_angle(half, c01, rad)
-    # a nearly repeated pair: its eigenvectors are not determined by the data and another
-    # implementation's choice is as good; take numpy's (the reference path's choice before)
-    bad |= ~(2.0 * rad > _PAIR_RTOL * (np.abs(mean) + rad + np.abs(iso)))
-    # Rayleigh quotient of n: the isolated eigenvalue to rounding
-    lam = (nx * (a00 * nx + a01 * ny + a02 * nz) + ny * (a01 * nx + a11 * ny + a12 * nz)
-           + nz * (a02 * nx + a12 * ny + a22 * nz))
-    # ascending order: (pair low, pair high, n) when n is the largest, else (n, pair low, pair high)
-    m = len(a)
-    vals = np.empty((m, 3))
-    vecs = np.empty((m, 3, 3))
-    lo = (mean - rad, cs * wx - sn * ux, cs * wy - sn * uy, cs * wz - sn * uz)
-    hi = (mean + rad, cs * ux + sn * wx, cs * uy + sn * wy, cs * uz + sn * wz)
-    iso_pair = (lam, nx, ny, nz)
-    for i, (c0, c1, c2) in enumerate(zip(lo, hi, iso_pair)):
-        col = (vals[:, 0], vals[:, 1], vals[:, 2]) if i == 0 else (vecs[:, i - 1, 0], vecs[:, i - 1, 1],
-                                                                    vecs[:, i - 1, 2])
-        col[0][...] = np.where(top, c0, c2)
-        col[1][...] = np.where(top, c1, c0)
-        col[2][...] = np.where(top, c2, c1)
-    return vals, vecs, bad
+    a = np.asarray(a, dtype=np.float64)
+    flat = a.reshape(-1, 3)
+    tol = np.broadcast_to(np.asarray(atol, dtype=np.float64), a.shape[:-1]).reshape(-1)
+    out = np.empty((len(flat), 3, 3))
+    with ops.ieee():
+        ksep.outer_over_norm(_cf(flat), tol, _cf(out))
+    return out.reshape(a.shape[:-1] + (3, 3))
 
 
 def symmetric_eigh(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues (ascending) and unit eigenvectors of the symmetric parts of 3x3 blocks.
 
-    A batched closed form (docs/method.md §5.2 Tensile and compressive stress):
-    the eigenvalue farthest from the other two from the trigonometric
-    solution of the characteristic cubic, its eigenvector as the longest
-    cross product of two rows of ``A - lambda I``, its value again as the
-    Rayleigh quotient, and the remaining pair from the 2x2 block of ``A`` on
-    the orthogonal complement (``hypot`` and half-angle square roots: stable however
-    close the pair is). Rows where this is not trusted (a repeated eigenvalue
-    makes the deflated direction undetermined, a nearly isotropic block,
-    non-finite input) are recomputed with :func:`numpy.linalg.eigh`.
+    The closed form :func:`ductile.kernels.eigen.closed_form_eigh` (docs/method.md §5.2 Tensile
+    and compressive stress), with the fallback rule :func:`ductile.kernels.eigen.fallback_eigh`
+    on the blocks it does not trust (a repeated eigenvalue, a nearly isotropic block, non-finite
+    input: NaN), through :func:`ductile.backends.numpy_driver.eigh`.
 
     Parameters
     ----------
@@ -371,46 +311,22 @@ def symmetric_eigh(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     lead = t.shape[:-2]
     a = t.reshape(-1, 3, 3)
     a = 0.5 * (a + np.swapaxes(a, 1, 2))
-    if len(a) == 0:
-        return np.zeros(lead + (3,)), np.zeros(lead + (3, 3))
-    w = np.empty(a.shape[:1] + (3,))
-    v = np.empty(a.shape)
-    bad = np.empty(len(a), dtype=bool)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        for i in range(0, len(a), _CHUNK):  # chunks that stay in cache: ~2x faster than one pass
-            w[i:i + _CHUNK], v[i:i + _CHUNK], bad[i:i + _CHUNK] = _closed_form_eigh(a[i:i + _CHUNK])
-    if bad.any():
-        idx = np.flatnonzero(bad)
-        fin = np.isfinite(a[idx]).all(axis=(1, 2))
-        w[idx], v[idx] = np.nan, np.nan
-        if fin.any():
-            w[idx[fin]], v[idx[fin]] = np.linalg.eigh(a[idx[fin]])
+    w, v = np.empty(a.shape[:1] + (3,)), np.empty(a.shape)
+    if len(a):
+        _eigh(_cf(a), _cf(w), _cf(v))
     return w.reshape(lead + (3,)), v.reshape(lead + (3, 3))
-
-
-#: ``r`` below ``-1 + _DOUBLE_TOP``: the largest eigenvalue is (nearly) double, where ``acos``
-#: amplifies the rounding of ``r`` to about ``u / sqrt(1 + r)`` (half the digits at ``r = -1``).
-_DOUBLE_TOP = 1e-4
 
 
 def largest_eigenvalues(t: np.ndarray) -> np.ndarray:
     """Largest eigenvalue of each symmetric 3x3 block (eigenvalues only).
 
-    The trigonometric solution of the characteristic cubic, ``q + 2 p
-    cos(acos(r) / 3)`` (``q`` the mean of the diagonal, ``p`` the root mean
-    square of ``A - q I`` over six, ``r = det((A - q I) / p) / 2``), is the
-    largest root for every ``r`` in ``[-1, 1]``, but near ``r = -1`` (a double
-    largest eigenvalue, e.g. a uniaxial compression) ``acos`` turns the
-    rounding of ``r`` into an error of about ``u / sqrt(1 + r)``: half the
-    digits at ``r = -1``. Those rows (``1 + r < 1e-4``) and rows where ``r``
-    is NaN (non-finite input; ``0 / 0`` where ``p^3`` underflows, for a block
-    isotropic to about 1e-100 of its largest entry) are taken from
-    :func:`numpy.linalg.eigvalsh`; the others are within about ``3e-14
-    (|q| + p)`` of it. Each block is divided by its largest absolute entry
-    first, so ``p^3`` cannot overflow. Used where only ``lambda_max`` is
-    needed (the stable-step bounds, docs/method.md §10.8): 4.4x faster than
-    :func:`numpy.linalg.eigvalsh` on 100k random blocks, no faster where
-    most blocks have a double largest root (they all go to eigvalsh).
+    The trigonometric root :func:`ductile.kernels.eigen.largest_eigenvalue` on the block divided
+    by its largest absolute entry, and the fallback rule :func:`ductile.kernels.eigen.fallback_eigh`
+    (on that scaled block) where it is not trusted: ``1 + r < 1e-4`` (a nearly double largest
+    root, e.g. a uniaxial compression, where ``acos`` turns the rounding of ``r`` into an error
+    of about ``u / sqrt(1 + r)``) or a non-finite result (NaN for a non-finite block). The
+    others are within about ``3e-14 (|q| + p)`` of :func:`numpy.linalg.eigvalsh`. Used where
+    only ``lambda_max`` is needed (the stable-step bounds, docs/method.md §10.8).
 
     Parameters
     ----------
@@ -425,51 +341,29 @@ def largest_eigenvalues(t: np.ndarray) -> np.ndarray:
     t = np.asarray(t, dtype=np.float64)
     lead = t.shape[:-2]
     a = t.reshape(-1, 3, 3)
-    if len(a) == 0:
-        return np.zeros(lead)
-    s = np.abs(a).reshape(len(a), 9).max(axis=1)
-    s = np.where(s > 0, s, 1.0)
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        a00, a11, a22 = a[:, 0, 0] / s, a[:, 1, 1] / s, a[:, 2, 2] / s
-        a01, a02, a12 = a[:, 0, 1] / s, a[:, 0, 2] / s, a[:, 1, 2] / s
-        q = (a00 + a11 + a22) / 3.0
-        b00, b11, b22 = a00 - q, a11 - q, a22 - q
-        p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (a01 * a01 + a02 * a02 + a12 * a12)) / 6.0)
-        det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (a01 * a12 - b11 * a02)
-        r = np.where(p > 0, np.clip(det / (2.0 * p ** 3), -1.0, 1.0), 0.0)
-        lam = s * (q + 2.0 * p * np.cos(np.arccos(r) / 3.0))
-    redo = ~(r >= -1.0 + _DOUBLE_TOP) | ~np.isfinite(lam)
-    if redo.any():
-        idx = np.flatnonzero(redo)
-        fin = np.isfinite(a[idx]).all(axis=(1, 2))
-        lam[idx] = np.nan
-        if fin.any():
-            lam[idx[fin]] = np.linalg.eigvalsh(a[idx[fin]])[:, -1]
-    return lam.reshape(lead)
+    return _lmax(_cf(a)).reshape(lead) if len(a) else np.zeros(lead)
 
 
 def split_stress(sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Tensile / compressive split of a symmetric stress (docs/method.md §5.2).
+    """Tensile / compressive split of a symmetric stress (docs/method.md §5.2):
+    :func:`ductile.kernels.eigen.split_stress` of the eigenpairs of :func:`symmetric_eigh`.
 
-    ``sigma+ = sum_i max(0, v_i) n_i n_i^T``, ``sigma- = sum_i min(0, v_i)
-    n_i n_i^T`` over the eigenpairs ``(v_i, n_i)`` of ``sigma``.  ``sigma- ``
-    is computed as ``sigma - sigma+`` would lose the exact sign structure, so
-    both come from the eigen-decomposition.
+    ``sigma+ = sum_i max(0, v_i) n_i n_i^T``, ``sigma- = sum_i min(0, v_i) n_i n_i^T``.
 
     Returns
     -------
     sigma_plus, sigma_minus : (m, 3, 3) arrays
     """
     w, n = symmetric_eigh(sigma)
-    # sum_k w_k n_k n_k^T as (n diag(w)) @ n^T: one matmul, no (m, 3, 3, 3) temporary
-    nt = np.swapaxes(n, 1, 2)
-    plus = np.matmul(n * np.maximum(w, 0.0)[:, None, :], nt)
-    minus = np.matmul(n * np.minimum(w, 0.0)[:, None, :], nt)
-    return plus, minus
+    w, n = w.reshape(-1, 3), n.reshape(-1, 3, 3)
+    plus, minus = np.empty(n.shape), np.empty(n.shape)
+    with ops.ieee():
+        kq.split_stress(_cf(w), _cf(n), _cf(plus), _cf(minus))
+    return plus.reshape(np.shape(sigma)), minus.reshape(np.shape(sigma))
 
 
 def nodal_forces(F: np.ndarray, sigma: np.ndarray, B: np.ndarray, vol: np.ndarray) -> np.ndarray:
-    """Forces an element exerts on its nodes (docs/method.md §4.7).
+    """Forces an element exerts on its nodes (docs/method.md §4.7): :func:`ductile.kernels.elastic.nodal_forces`.
 
     ``f (3x4) = -(vol/2) P B sigma B^T = -(vol/2) F sigma B^T``.
 
@@ -478,10 +372,13 @@ def nodal_forces(F: np.ndarray, sigma: np.ndarray, B: np.ndarray, vol: np.ndarra
     (m, 4, 3) array
         ``f[e, i, :]`` is the force element ``e`` puts on its node ``i``.
     """
-    G = np.matmul(F, sigma)
-    f = np.matmul(B, np.swapaxes(G, 1, 2))  # f[e, i, a] = sum_c B[e, i, c] G[e, a, c]
-    f *= (-0.5 * vol)[:, None, None]
-    return f
+    dt = _real_or_complex(F, sigma, B, vol)
+    F, S = _tensors(F)[0].astype(dt, copy=False), _tensors(sigma)[0].astype(dt, copy=False)
+    B = np.asarray(B, dtype=dt).reshape(-1, 4, 3)
+    G, out = np.empty(S.shape, dtype=dt), np.empty((len(F), 4, 3), dtype=dt)
+    with ops.ieee():
+        ke.nodal_forces(_cf(F), _cf(S), _cf(B), np.asarray(vol, dtype=dt), _cf(G), _cf(out))
+    return out
 
 
 class NodeScatter:
@@ -510,6 +407,13 @@ class NodeScatter:
         tail = values.shape[2:]
         out = self.matrix @ values.reshape(4 * self.n_elements, -1)
         return np.asarray(out, dtype=np.result_type(values, np.float64)).reshape((self.n_nodes,) + tail)
+
+    def separation_eigenpairs(self, f_plus: np.ndarray, f_minus: np.ndarray, rtol: float = 1e-14,
+                              scale: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Largest eigenpair of every node's separation tensor: :func:`separation_tensors` with this
+        operator, then :func:`largest_eigenpairs` (``rtol``, ``scale`` as there)."""
+        zeta = separation_tensors(f_plus, f_minus, None, self.n_nodes, rtol=rtol, scatter_op=self, scale=scale)
+        return largest_eigenpairs(zeta)
 
 
 def scatter(values: np.ndarray, tets: np.ndarray, n_nodes: int) -> np.ndarray:
@@ -541,20 +445,6 @@ def scatter(values: np.ndarray, tets: np.ndarray, n_nodes: int) -> np.ndarray:
     return out.reshape((n_nodes,) + tail)
 
 
-def max_abs(*arrays: np.ndarray) -> float:
-    """Largest absolute entry over the arrays (0 when all are empty), without an ``abs`` temporary.
-
-    The same value as ``max(np.abs(a).max() for a in arrays)``; NaN when an array holds one.
-    """
-    out = 0.0
-    for a in arrays:
-        hi, lo = float(np.max(a, initial=0.0)), float(np.min(a, initial=0.0))
-        if math.isnan(hi) or math.isnan(lo):
-            return math.nan
-        out = max(out, hi, -lo)
-    return out
-
-
 def zero_force_tolerance(f_plus: np.ndarray, f_minus: np.ndarray, rtol: float = 1e-14,
                          scale: float | None = None) -> float:
     """Length below which a force counts as zero in ``m(.)`` of the separation tensor.
@@ -571,7 +461,7 @@ def zero_force_tolerance(f_plus: np.ndarray, f_minus: np.ndarray, rtol: float = 
 def separation_tensors(
     f_plus: np.ndarray,
     f_minus: np.ndarray,
-    tets: np.ndarray,
+    tets: np.ndarray | None,
     n_nodes: int,
     rtol: float = 1e-14,
     scatter_op: NodeScatter | None = None,
@@ -586,7 +476,7 @@ def separation_tensors(
     ----------
     f_plus, f_minus : (m, 4, 3) arrays
         Tensile and compressive element forces.
-    tets : (m, 4) int array
+    tets : (m, 4) int array, or None with ``scatter_op``
     n_nodes : int
     rtol : float
         A force counts as zero in ``m(.)`` when shorter than ``rtol`` times
@@ -601,32 +491,18 @@ def separation_tensors(
     (n_nodes, 3, 3) array
     """
     atol = zero_force_tolerance(f_plus, f_minus, rtol, scale)
-    op = NodeScatter(tets, n_nodes) if scatter_op is None else scatter_op
-    Fp = op(f_plus)
-    Fm = op(f_minus)
-    zeta = outer_over_norm(Fm, atol)
-    zeta -= outer_over_norm(Fp, atol)
-    zeta += _scattered_outer_over_norm(f_plus, atol, op)
-    zeta -= _scattered_outer_over_norm(f_minus, atol, op)
-    zeta *= 0.5
+    if scatter_op is not None:
+        op = scatter_op
+    elif tets is not None:
+        op = NodeScatter(tets, n_nodes)
+    else:
+        raise ValueError("separation_tensors needs the connectivity or a scatter operator")
+    m_minus, m_plus = outer_over_norm(op(f_minus), atol), outer_over_norm(op(f_plus), atol)
+    sum_plus, sum_minus = op(outer_over_norm(f_plus, atol)), op(outer_over_norm(f_minus, atol))
+    zeta = np.empty((op.n_nodes, 3, 3))
+    with ops.ieee():
+        ksep.separation_tensor(_cf(m_minus), _cf(m_plus), _cf(sum_plus), _cf(sum_minus), _cf(zeta))
     return zeta
-
-
-def _scattered_outer_over_norm(f: np.ndarray, atol: float, op: NodeScatter) -> np.ndarray:
-    """``sum_e m(f_e)`` per node, component by component (:func:`outer_over_norm` of each
-    element force, without the ``(m, 4, 3, 3)`` temporary)."""
-    n = np.sqrt(np.einsum("eia,eia->ei", f, f))
-    keep = ~(n <= atol)  # as outer_over_norm: NaN forces stay NaN
-    safe = np.where(keep, n, 1.0)
-    out = np.empty((op.n_nodes, 3, 3))
-    for a in range(3):  # 6 components of a symmetric tensor, not a loop over elements
-        for b in range(a, 3):
-            c = f[:, :, a] * f[:, :, b]
-            c /= safe
-            c[~keep] = 0.0
-            out[:, a, b] = op(c)
-            out[:, b, a] = out[:, a, b]
-    return out
 
 
 def largest_eigenpairs(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -722,10 +598,9 @@ def min_heights(x: np.ndarray) -> np.ndarray:
 
     Slivers have long edges but tiny heights; the explicit stable step is
     bounded by this height, not by the shortest edge (docs/method.md §10.9).
+    :func:`ductile.kernels.stability.min_height` of each element.
     """
-    vol = np.abs(signed_volumes(x))
-    area = np.linalg.norm(triangle_area_vectors(x[:, _FACES]), axis=-1)
-    return 3.0 * vol / area.max(axis=1)
+    return _min_heights(np.asarray(x, dtype=np.float64).transpose(2, 1, 0))
 
 
 _EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])

@@ -18,6 +18,8 @@ import numpy as np
 
 from . import element as el
 from .material import Material
+from .kernels import elastic as ke
+from .kernels import ops
 
 __all__ = ["ENERGY_TERMS", "ACCUMULATED", "EnergyLedger", "elastic_energy", "viscous_power",
            "plastic_dissipation", "external_work", "contact_work", "constraint_work", "damping_dissipation"]
@@ -31,19 +33,20 @@ ACCUMULATED = tuple(k for k in ENERGY_TERMS if k not in ("kinetic", "elastic", "
 
 
 def elastic_energy(elastic_strain: np.ndarray, vol: np.ndarray, material: Material) -> float:
-    """St. Venant-Kirchhoff energy ``sum vol (lam/8 tr(e)^2 + mu/4 e:e)`` [J] (doubled-strain convention)."""
-    tr = np.trace(elastic_strain, axis1=1, axis2=2)
-    dens = material.lam / 8.0 * tr**2 + material.mu / 4.0 * (elastic_strain * elastic_strain).sum(axis=(1, 2))
-    return float(vol @ dens)
+    """St. Venant-Kirchhoff energy ``sum vol (lam/8 tr(e)^2 + mu/4 e:e)`` [J] (doubled-strain convention;
+    :func:`ductile.kernels.elastic.elastic_energy_density`)."""
+    return float(vol @ el.elastic_energy_density(elastic_strain, material.lam, material.mu))
 
 
 def viscous_power(strain_rate: np.ndarray | None, vol: np.ndarray, material: Material) -> float:
-    """Viscous dissipation rate ``sum (vol/4) sigma_v : nu`` [W] (0 without a strain rate)."""
+    """Viscous dissipation rate ``sum (vol/4) sigma_v : nu`` [W] (0 without a strain rate;
+    :func:`ductile.kernels.elastic.viscous_power_density`, summed as ``ElementState.viscous_power`` is)."""
     if strain_rate is None:
         return 0.0
-    nu, m = strain_rate, material
-    trn = np.trace(nu, axis1=1, axis2=2)
-    return float(vol @ (m.phi * trn**2 + 2 * m.psi * (nu * nu).sum(axis=(1, 2)))) / 4.0
+    nu = np.moveaxis(np.asarray(strain_rate, dtype=np.float64).reshape(-1, 3, 3), 0, -1)
+    with ops.ieee():
+        dens = ke.viscous_power_density(nu, material.phi, material.psi)
+    return float(np.sum(np.asarray(vol) * dens)) / 4.0
 
 
 def plastic_dissipation(strain: np.ndarray, old_plastic: np.ndarray, new_elastic: np.ndarray,

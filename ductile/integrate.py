@@ -66,6 +66,7 @@ import numpy as np
 
 from . import element as el
 from . import energy as en
+from .backends import numpy_driver as nd
 from .material import Material
 from .params import INTEGRATORS as _INTEGRATORS, TimeParams
 from .physics import ElementState
@@ -102,6 +103,8 @@ def element_step_bounds(x: np.ndarray, material: Material, *, B: np.ndarray | No
     Returns
     -------
     dict of (m,) arrays
+        (:func:`ductile.backends.numpy_driver.step_terms`: the kernels of
+        :mod:`ductile.kernels.stability`)
         ``g`` = ``lambda_max(B^T B)`` [1/m^2], ``stretch`` = ``|F|_2^2``,
         ``omega2`` [1/s^2], ``c`` [1/s] and ``dt`` [s], the coupled element
         limit ``4 / (c + sqrt(c^2 + 4 omega^2))`` (no safety factor).
@@ -111,24 +114,11 @@ def element_step_bounds(x: np.ndarray, material: Material, *, B: np.ndarray | No
         B, _ = el.shape_gradients(x)
         F = np.broadcast_to(np.eye(3), (len(x), 3, 3))
     else:
-        F = el.deformation_gradient(x, np.asarray(B, dtype=np.float64))
-    with np.errstate(invalid="ignore", over="ignore"):
-        g = el.largest_eigenvalues(np.matmul(np.swapaxes(B, 1, 2), B))
-        C = np.matmul(np.swapaxes(F, 1, 2), F)
-        stretch = el.largest_eigenvalues(C)
-        eps = C - np.eye(3)
-        if plastic_strain is not None:
-            eps = eps - plastic_strain
-        S = 0.5 * el.elastic_stress(eps, material.lam, material.mu)
-        s_max = np.maximum(el.largest_eigenvalues(S), 0.0)
-        rho = material.density
-        omega2 = 4.0 * g / rho * ((3.0 * material.lam + 2.0 * material.mu) * stretch + s_max)
-        if viscosity and material.viscous:
-            c = 4.0 * g / rho * (3.0 * material.phi + 2.0 * material.psi) * stretch
-        else:
-            c = np.zeros_like(g)
-        dt = 4.0 / (c + np.sqrt(c * c + 4.0 * omega2))
-    return {"g": g, "stretch": stretch, "omega2": omega2, "c": c, "dt": dt}
+        B = np.asarray(B, dtype=np.float64)
+        F = el.deformation_gradient(x, B)
+    eps_p = np.zeros((len(x), 3, 3)) if plastic_strain is None else np.asarray(plastic_strain, dtype=np.float64)
+    return nd.step_terms(np.moveaxis(F, 0, -1), np.moveaxis(B, 0, -1), np.moveaxis(eps_p, 0, -1), material,
+                         bool(viscosity and material.viscous))
 
 
 def nodal_step_bounds(b: dict[str, np.ndarray], tets: np.ndarray, element_mass: np.ndarray,
@@ -194,7 +184,7 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
         The per-element terms of :func:`element_step_bounds` and ``h``, the
         elements' smallest heights (:func:`ductile.element.min_heights`),
         when the caller computed them
-        (:func:`ductile.fast.element_step_bounds`); then ``x`` may be None
+        (:func:`ductile.backends.numba_driver.element_step_bounds`); then ``x`` may be None
         (it is read only for the volumes, when neither ``vol`` nor ``B`` is
         given).
 

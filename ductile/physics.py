@@ -1,27 +1,25 @@
 """Element physics assembled from the kernels: one batched evaluation.
 
-:func:`evaluate` chains the formulas of :mod:`ductile.element` (and
-:mod:`ductile.plasticity`) for a stack of elements, computing only what is
+:func:`evaluate` runs the kernels of :mod:`ductile.kernels` for a stack of
+elements with the numpy driver (:mod:`ductile.backends.numpy_driver`, whose
+``evaluate_chunk`` holds the order of operations), computing only what is
 switched on: no strain rate without viscosity, no plastic update without
 plasticity, no tensile/compressive split without fracture. The element
-oracle, the time loop and the fracture detection all call it, so there is one
-place where the order of operations lives.
+oracle, the time loop and the fracture detection all call it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from . import element as el
+from .backends import numpy_driver as nd
+from .backends.numpy_driver import work_array
 from .material import Material
 from .errors import NonFiniteError
-from .plasticity import plastic_update
 
 __all__ = ["ElementState", "evaluate", "evaluate_mesh", "work_array", "NonFiniteError", "check_finite"]
-
-
 
 
 def check_finite(name: str, a: np.ndarray, step: int | None = None, index_name: str = "element") -> None:
@@ -36,7 +34,9 @@ def check_finite(name: str, a: np.ndarray, step: int | None = None, index_name: 
 
 @dataclass
 class ElementState:
-    """Everything one evaluation computed, per element (``None`` when off).
+    """Everything one evaluation computed, per element (``None`` when switched off).
+
+    Both backends fill the same fields (:mod:`ductile.backends`).
 
     Attributes
     ----------
@@ -50,18 +50,15 @@ class ElementState:
     stress_tensile, stress_compressive : (m, 3, 3) or None without split.
     forces : (m, 4, 3) forces the element exerts on its nodes.
     forces_tensile, forces_compressive : (m, 4, 3) or None without split.
-    unhealthy : int or None
-        Elements with a non-finite deformation gradient or force, or ``det F <= 0``,
-        when the evaluation counted them (the compiled path does, in the same pass);
-        None when it did not.
-    viscous_power : float or None
-        ``sum (vol/4) sigma_v : nu`` [W] (:func:`ductile.energy.viscous_power` of
-        ``strain_rate``; 0 without viscosity) when the evaluation summed it in its own
-        pass (the compiled path does); None when it did not.
+    unhealthy : int
+        Elements with a non-finite deformation gradient or force, or ``det F <= 0``
+        (:func:`ductile.kernels.elastic.healthy`).
+    viscous_power : float
+        ``sum (vol/4) sigma_v : nu`` [W] (:func:`ductile.kernels.elastic.viscous_power_density`;
+        0 without viscosity).
     split_force_scale : float or None
         Largest absolute entry of ``forces_tensile`` and ``forces_compressive``
-        (:func:`ductile.element.max_abs`; NaN when one is NaN) when the evaluation took
-        it in its own pass (the compiled path does, with the split); None when it did not.
+        (:func:`ductile.element.max_abs`; NaN when one is NaN); None without split.
     """
 
     F: np.ndarray
@@ -75,15 +72,15 @@ class ElementState:
     forces: np.ndarray
     forces_tensile: np.ndarray | None
     forces_compressive: np.ndarray | None
-    unhealthy: int | None = None
-    viscous_power: float | None = None
+    unhealthy: int = 0
+    viscous_power: float = 0.0
     split_force_scale: float | None = None
 
 
 def evaluate(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None,
              material: Material, plastic_strain: np.ndarray | None = None, *,
              viscosity: bool = True, plasticity: bool = True, split: bool = False) -> ElementState:
-    """Evaluate strain, stress and nodal forces for a stack of elements.
+    """Evaluate strain, stress and nodal forces for a stack of elements (the numpy driver).
 
     Parameters
     ----------
@@ -109,46 +106,19 @@ def evaluate(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None
     -------
     ElementState
     """
-    F = el.deformation_gradient(x, B)
-    eps = el.strain(F)
-    eps_p = None
-    if plasticity:
-        prev = np.zeros_like(eps) if plastic_strain is None else plastic_strain
-        eps_p = plastic_update(eps, prev, material.elastic_limit, material.plastic_limit)
-        eps_e = eps - eps_p
-    elif plastic_strain is not None:
-        eps_e = eps - plastic_strain
-        eps_p = plastic_strain
-    else:
-        eps_e = eps
-    sigma = el.elastic_stress(eps_e, material.lam, material.mu)
-    nu = None
-    if viscosity and material.viscous:
-        if v is None:
-            raise ValueError("viscosity needs velocities")
-        nu = el.strain_rate(F, el.deformation_gradient(v, B))
-        sigma += el.viscous_stress(nu, material.phi, material.psi)
-    f = el.nodal_forces(F, sigma, B, vol)
-    sp = sm = fp = fm = None
-    if split:
-        sp, sm = el.split_stress(sigma)
-        fp = el.nodal_forces(F, sp, B, vol)
-        fm = el.nodal_forces(F, sm, B, vol)
-    return ElementState(F, eps, nu, eps_p, eps_e, sigma, sp, sm, f, fp, fm)
+    fl = nd.flags_of(material, v, plastic_strain, viscosity, plasticity, split)
+    x = np.asarray(x, dtype=np.float64)
+    vv = None if v is None else np.asarray(v, dtype=np.float64)
 
+    def gather(c: slice) -> tuple:
+        return x[c].transpose(2, 1, 0), None if vv is None else vv[c].transpose(2, 1, 0)
 
-def work_array(work: dict | None, name: str, shape: tuple) -> np.ndarray:
-    """``work[name]`` if it has ``shape``, else a new float64 array (kept in ``work`` when given)."""
-    if work is None:
-        return np.empty(shape)
-    a = work.get(name)
-    if a is None or a.shape != shape:
-        a = work[name] = np.empty(shape)
-    return a
+    return ElementState(**nd.evaluate_gathered(len(x), gather, np.asarray(B, dtype=np.float64),
+                                                np.asarray(vol, dtype=np.float64), plastic_strain, material, fl, None))
 
 
 #: Elements per chunk of :func:`evaluate_mesh`: the temporaries of one chunk stay in cache.
-CHUNK = 4096
+CHUNK = 4096  # as ductile.backends.numpy_driver.CHUNK
 
 
 def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None, tets: np.ndarray,
@@ -166,26 +136,15 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
     promises not to keep an earlier result of the same workspace (the time
     loop alternates two).
     """
-    m = len(tets)
-    first = evaluate(B[:0], vol[:0], x[tets[:0]], None if v is None else v[tets[:0]], material,
-                     None if plastic_strain is None else plastic_strain[:0], viscosity=viscosity,
-                     plasticity=plasticity, split=split)
-    names = [f.name for f in fields(ElementState)]
-    work, out = out, {}
-    for k in names:
-        a = getattr(first, k)
-        same = [j for j in out if a is not None and getattr(first, j) is a]
-        out[k] = out[same[0]] if same else (None if a is None else work_array(work, k, (m,) + a.shape[1:]))
-    fill = [k for k in names if out[k] is not None and not any(out[j] is out[k] for j in names[:names.index(k)])]
-    if not plasticity and plastic_strain is not None:  # passed through unchanged, as evaluate does
-        out["plastic_strain"] = plastic_strain
-        fill.remove("plastic_strain")
-    for i in range(0, m, chunk):
-        c = slice(i, min(m, i + chunk))
-        t = tets[c]
-        es = evaluate(B[c], vol[c], x[t], None if v is None else v[t], material,
-                      None if plastic_strain is None else plastic_strain[c], viscosity=viscosity,
-                      plasticity=plasticity, split=split)
-        for k in fill:
-            out[k][c] = getattr(es, k)
-    return ElementState(**out)
+    fl = nd.flags_of(material, v, plastic_strain, viscosity, plasticity, split)
+    xT = np.ascontiguousarray(np.asarray(x, dtype=np.float64).T)
+    vT = None if v is None or not fl.viscous else np.ascontiguousarray(np.asarray(v, dtype=np.float64).T)
+    tets = np.asarray(tets)
+
+    def gather(c: slice) -> tuple:
+        t = tets[c].T
+        return xT[:, t], None if vT is None else vT[:, t]
+
+    return ElementState(**nd.evaluate_gathered(len(tets), gather, np.asarray(B, dtype=np.float64),
+                                                np.asarray(vol, dtype=np.float64), plastic_strain, material, fl, out,
+                                                chunk))

@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kernels import ops
+from .kernels import plasticity as kp
+
 __all__ = ["deviator", "frobenius", "plastic_update", "uniaxial_tension", "released_stretch", "plastic_summary"]
 
 _I3 = np.eye(3)
@@ -27,7 +30,7 @@ def frobenius(t: np.ndarray) -> np.ndarray:
 
 
 def plastic_update(eps: np.ndarray, eps_p: np.ndarray, gamma1: float, gamma2: float) -> np.ndarray:
-    """One plastic update of the ductile model (docs/method.md §8.2).
+    """One plastic update of the ductile model (docs/method.md §8.2): :func:`ductile.kernels.plasticity.plastic_update`.
 
     ::
 
@@ -60,18 +63,13 @@ def plastic_update(eps: np.ndarray, eps_p: np.ndarray, gamma1: float, gamma2: fl
         :func:`ductile.physics.check_finite` on the result names it. Any
         leading batch shape ``(..., 3, 3)`` works.
     """
-    eps_p = np.asarray(eps_p, dtype=float)
-    dev = deviator(np.asarray(eps, dtype=float) - eps_p)
-    nd = frobenius(dev)
-    # "not <=" rather than ">": a NaN norm counts as yielding and poisons the
-    # result instead of being skipped (docs/method.md §4.9: NaN never travels silently).
-    yielded = ~(nd <= gamma1)
-    safe = np.where(yielded & (nd > 0), nd, 1.0)
-    trial = eps_p + (np.where(yielded, (nd - gamma1) / safe, 0.0))[..., None, None] * dev
-    nt = frobenius(trial)
-    scale = np.where(nt > 0, np.minimum(1.0, gamma2 / np.where(nt > 0, nt, 1.0)), 1.0)
-    capped = trial * scale[..., None, None]
-    return np.where(yielded[..., None, None], capped, eps_p)
+    eps, eps_p = np.broadcast_arrays(np.asarray(eps, dtype=float), np.asarray(eps_p, dtype=float))
+    shape = eps.shape
+    e, p = eps.reshape(-1, 3, 3), eps_p.reshape(-1, 3, 3)
+    out = np.empty(e.shape)
+    with ops.ieee():
+        kp.plastic_update(np.moveaxis(e, 0, -1), np.moveaxis(p, 0, -1), gamma1, gamma2, np.moveaxis(out, 0, -1))
+    return out.reshape(shape)
 
 
 def uniaxial_tension(stretch: np.ndarray | float, lam: float, mu: float, gamma1: float,

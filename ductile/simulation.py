@@ -57,9 +57,10 @@ from .loads import (BodyForce, Condition, Fixed, Gravity, InitialVelocity, Presc
                     Traction)
 from .material import Material
 from .mesh import TetMesh, boundary_faces
-from .backends import check_backend, default_backend
+from .backends import check_backend, default_backend, get_backend
 from .params import FractureParams, PhysicsParams, TimeParams
-from .physics import ElementState, evaluate_mesh
+from .kernels.geometry import det3
+from .physics import ElementState
 from .state import State
 
 __all__ = ["Simulation", "SimulationError", "StepTooLargeWarning", "ENERGY_TERMS"]
@@ -106,7 +107,7 @@ class Simulation:
         The scene this was built from (recorded in outputs).
     backend : {"numpy", "numba"}, optional
         Default: :func:`ductile.physics.default_backend`. Force evaluation: the numpy reference path or the compiled path of
-        :mod:`ductile.fast` (needs the ``[fast]`` extra; same results to
+        :mod:`ductile.backends.numba_driver` (needs the ``[fast]`` extra; same results to
         rounding).
     """
 
@@ -125,6 +126,7 @@ class Simulation:
         if isinstance(fracture, FractureParams):
             fracture = fracture.as_dict()
         self.backend = check_backend(backend or default_backend())
+        self._backend = get_backend(self.backend)
         self.material = material
         self.name = name
         self.scene = scene
@@ -210,11 +212,7 @@ class Simulation:
     def _make_scatter(self):
         """The element-to-node sum of this mesh (built once per mesh)."""
         s = self.state
-        if self.backend == "numba":
-            from .fast import NodeGather
-
-            return NodeGather(s.tets, s.n_nodes)
-        return el.NodeScatter(s.tets, s.n_nodes)
+        return self._backend.node_sum(s.tets, s.n_nodes)
 
     def _constraint_arrays(self, t: float | None = None) -> None:
         n = self.state.n_nodes
@@ -237,14 +235,8 @@ class Simulation:
         cdt = contact_time_step(self.obstacles, self.area, self.state.mass) if self.contact else math.inf
         s = self.state
         eps_p = s.plastic_strain if self.plasticity else None
-        terms, x = None, None
-        if self.backend == "numba":  # the same terms in one compiled pass
-            from . import fast
-
-            terms = fast.element_step_bounds(s.x, s.tets, s.B, self.material, eps_p, viscosity=self.viscosity)
-        else:
-            x = s.element_points("x")
-        bound, info = stable_time_step(x, self.material, B=s.B, tets=s.tets, vol=s.vol, plastic_strain=eps_p,
+        terms = self._backend.step_terms(s.x, s.tets, s.B, self.material, eps_p, viscosity=self.viscosity)
+        bound, info = stable_time_step(None, self.material, B=s.B, tets=s.tets, vol=s.vol, plastic_strain=eps_p,
                                        viscosity=self.viscosity, contact_dt=cdt, safety=self.safety, terms=terms)
         self.bounds = info
         self.stable_dt = bound
@@ -280,18 +272,13 @@ class Simulation:
         s = self.state
         split = (self.model is not None) if split is None else split
         eps_p = s.plastic_strain if self.plasticity else None
-        if self.backend == "numba":
-            from . import fast
-
-            return fast.evaluate_mesh(s.B, s.vol, s.x, s.v, s.tets, self.material, eps_p, viscosity=self.viscosity,
-                                      plasticity=self.plasticity and plastic_update, split=split, out=out)
-        return evaluate_mesh(s.B, s.vol, s.x, s.v if self.viscosity else None, s.tets, self.material, eps_p,
-                             viscosity=self.viscosity, plasticity=self.plasticity and plastic_update, split=split,
-                             out=out)
+        return self._backend.evaluate_mesh(s.B, s.vol, s.x, s.v, s.tets, self.material, eps_p,
+                                           viscosity=self.viscosity, plasticity=self.plasticity and plastic_update,
+                                           split=split, out=out)
 
     def _check(self, es: ElementState, t: float) -> None:
         s = self.state
-        if es.unhealthy == 0:  # counted in the compiled evaluation's own pass; else the check below names the element
+        if es.unhealthy == 0:  # counted by the evaluation (either backend); else the check below names the element
             return
         for name, a in (("deformation gradient", es.F), ("element forces", es.forces)):
             bad = ~np.isfinite(a.reshape(len(a), -1)).all(axis=1)
@@ -400,11 +387,7 @@ class Simulation:
         """The step's viscous power for the ledger; one beyond float64 (squared strain rates overflow
         before the forces do) ends the run naming the element with the largest strain rate."""
         s = self.state
-        if es.viscous_power is not None:  # summed by the compiled evaluation
-            P = es.viscous_power
-        else:
-            with np.errstate(over="ignore", invalid="ignore"):
-                P = en.viscous_power(es.strain_rate, s.vol, self.material)
+        P = es.viscous_power  # summed by the evaluation (either backend)
         if math.isfinite(P):
             return P
         assert es.strain_rate is not None  # a finite power without viscosity is 0
@@ -666,7 +649,5 @@ def _largest_entry(a: np.ndarray) -> tuple[int, np.ndarray]:
 
 
 def _det3(F: np.ndarray) -> np.ndarray:
-    """Determinants of a stack of 3x3 matrices by cofactors (faster than LAPACK for tiny blocks)."""
-    return (F[:, 0, 0] * (F[:, 1, 1] * F[:, 2, 2] - F[:, 1, 2] * F[:, 2, 1])
-            - F[:, 0, 1] * (F[:, 1, 0] * F[:, 2, 2] - F[:, 1, 2] * F[:, 2, 0])
-            + F[:, 0, 2] * (F[:, 1, 0] * F[:, 2, 1] - F[:, 1, 1] * F[:, 2, 0]))
+    """Determinants of a stack of 3x3 matrices by cofactors (:func:`ductile.kernels.geometry.det3`)."""
+    return np.asarray(det3(np.moveaxis(F, 0, -1)))

@@ -190,3 +190,21 @@ def fd_gradient(energy, x: np.ndarray, h: float) -> np.ndarray:
             xm[0, i, a] -= h
             g[i, a] = (energy(xp) - energy(xm)) / (2 * h)
     return g
+
+
+def deformed_mesh(mesh_name: str, seed: int, rest: int = 0):
+    """A committed mesh under a random smooth deformation ``x``, random velocities ``v`` and a
+    deviatoric plastic strain; the nodes of the first ``rest`` elements stay at rest (their stress is
+    then zero or isotropic: the eigensolver's fallback). Returns ``(mesh, x, v, eps_p)``."""
+    m = committed_mesh(mesh_name)
+    rng = np.random.default_rng(seed)
+    X = m.points
+    Y = (X - X.mean(0)) / np.ptp(X, axis=0).max()
+    x = X + 0.1 * np.ptp(X, axis=0).max() * np.sin(Y @ rng.standard_normal((3, 3)) * 3 + rng.uniform(0, 6, 3))
+    v = rng.standard_normal((len(X), 3))
+    if rest:
+        nodes = np.unique(m.tets[:rest])
+        x[nodes], v[nodes] = X[nodes], 0.0
+    eps_p = 0.02 * rng.standard_normal((m.n_elements, 3, 3))
+    eps_p = 0.5 * (eps_p + np.swapaxes(eps_p, 1, 2))
+    return m, x, v, eps_p - np.trace(eps_p, axis1=1, axis2=2)[:, None, None] * np.eye(3) / 3

@@ -1,15 +1,16 @@
 """The fast paths agree with the definitions (equivalence tests, not timing tests).
 
-* :func:`ductile.element.symmetric_eigh` (closed form) against
+* :func:`ductile.element.symmetric_eigh` (closed form and fallback rule) against
   ``numpy.linalg.eigh`` on random, degenerate and nearly degenerate
-  matrices;
-* the rewritten numpy kernels against a copy of the einsum/eigh/bincount
+  matrices, and the compiled eigensolver bit for bit against it;
+* the numpy kernels against a copy of the einsum/eigh/bincount
   kernels they replaced (kept here only, as the reference), on committed
   meshes under a random nonlinear deformation;
-* the numba path (:mod:`ductile.fast`) against the numpy path, whenever numba
-  is installed: element fields, nodal sums, separation eigenpairs, and the
-  fracture events of built-in scenes (where an event differs, the deciding
-  values are shown to be a tie);
+* what is particular to the numba driver (:mod:`ductile.backends.numba_driver`): parallel
+  blocks against one thread, warm-up, the step bounds' faults, and the fracture events of
+  built-in scenes on both backends (where an event differs, the deciding values are shown to
+  be a tie); the element fields of both backends are compared bit for bit in
+  ``tests/test_kernels.py`` (the ``backend`` fixture of ``tests/conftest.py``);
 * the event order: near-ties go by node index.
 """
 
@@ -20,7 +21,7 @@ import math
 import numpy as np
 import pytest
 
-from helpers import committed_mesh
+from helpers import deformed_mesh
 
 from ductile import element as el
 from ductile.fracture.model import TIE_RTOL, event_order
@@ -89,34 +90,34 @@ def test_symmetric_eigh_matches_numpy_eigh(name):
 
 
 @pytest.mark.parametrize("name", list(_spectra(np.random.default_rng(0), 2)))
-def test_numba_block_eigensolver_matches_numpy_eigh(name):
-    """The compiled eigensolver (the closed form by stages over a block, Jacobi where it is not
-    trusted) on the same spectra, with the bounds of the numpy closed form above."""
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+def test_numba_eigensolver_is_the_numpy_one(name):
+    """The compiled eigensolver runs the same kernel text (closed form, the fallback rule where it
+    is not trusted) block by block: the same bits as the numpy driver's, hence the same bounds
+    against LAPACK. Expected: exact equality."""
+    fast = pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     A = _spectra(np.random.default_rng(7))[name]
-    m = len(A)
-    a6 = np.ascontiguousarray(np.stack([A[:, 0, 0], A[:, 1, 1], A[:, 2, 2], A[:, 0, 1], A[:, 0, 2], A[:, 1, 2]], 1))
-    w, V = np.empty((m, 3)), np.empty((m, 3, 3))
-    fast._eigh_block(a6, m, w, V, np.empty((fast._EIG_ROWS, m)), np.empty((3, 3)), np.empty((3, 3)))
-    scale = _assert_like_eigh(A, w, V)
-    # and the numpy closed form: the same operations, libm against numpy's acos/cos/hypot (a few
-    # ulp) where both trust it, LAPACK against Jacobi where neither does; 1e-14 of the scale
-    wn, _ = el.symmetric_eigh(A)
-    assert (np.abs(w - wn).max(axis=1) <= 1e-14 * scale + 1e-300).all()
+    w, V = np.empty((len(A), 3)), np.empty((len(A), 3, 3))
+    fast.eigh_stack(A, w, V)
+    _assert_like_eigh(A, w, V)
+    wn, Vn = el.symmetric_eigh(A)
+    assert np.array_equal(w, wn) and np.array_equal(V, Vn)
 
 
-def test_numba_block_eigensolver_edge_cases():
+@pytest.mark.parametrize("driver", ["numpy", "numba"])
+def test_eigensolver_edge_cases(driver):
     """Zero and multiples of I come back as given (signed zeros included); NaN or inf gives NaN;
-    a tiny matrix (1e-110: ``p**3`` underflows to 0) is solved, not a division by zero (the
-    per-element solver before the block one raised ZeroDivisionError there). Expected values
-    exact where given back, else to 1e-15 relative (a few ulp of the closed form's rounding)."""
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
-    a6 = np.array([[0.0] * 6, [2.0, 2.0, 2.0, 0, 0, 0], [-0.0, -0.0, -0.0, 0, 0, 0], [np.nan, 1, 1, 0, 0, 0],
-                   [np.inf, np.inf, np.inf, 0, 0, 0], [1.0, 2.0, 3.0, 0, 0, 0],
-                   [1e-110, 2e-110, 3e-110, 0.5e-110, 0, 0]])
-    m = len(a6)
-    w, V = np.empty((m, 3)), np.empty((m, 3, 3))
-    fast._eigh_block(a6, m, w, V, np.empty((fast._EIG_ROWS, m)), np.empty((3, 3)), np.empty((3, 3)))
+    a tiny matrix (1e-110: ``p**3`` underflows to 0) is solved, not a division by zero. Expected
+    values exact where given back, else to 1e-15 relative (a few ulp of the rounding)."""
+    A = np.array([np.zeros((3, 3)), 2.0 * np.eye(3), -0.0 * np.eye(3), np.diag([np.nan, 1, 1]),
+                  np.diag([np.inf, np.inf, np.inf]), np.diag([1.0, 2.0, 3.0]),
+                  1e-110 * np.array([[1, 0.5, 0], [0.5, 2, 0], [0, 0, 3]])])
+    A[2][~np.eye(3, dtype=bool)] = 0.0
+    if driver == "numba":
+        fast = pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
+        w, V = np.empty((len(A), 3)), np.empty((len(A), 3, 3))
+        fast.eigh_stack(A, w, V)
+    else:
+        w, V = el.symmetric_eigh(A)
     assert w[0].tolist() == [0.0, 0.0, 0.0] and w[1].tolist() == [2.0, 2.0, 2.0]
     assert np.signbit(w[2]).all() and (V[:3] == np.eye(3)).all()
     assert np.isnan(w[3]).all() and np.isnan(V[3]).all() and np.isnan(w[4]).all() and np.isnan(V[4]).all()
@@ -158,10 +159,11 @@ def test_largest_eigenvalues_match_numpy_eigvalsh(name):
 
 @pytest.mark.parametrize("scale", [1e-200, 1.0, 1e200])
 def test_numba_largest_eigenvalue_matches_numpy_eigvalsh(scale):
-    """The compiled per-block version (the closed form, Jacobi rotations on the scaled block where
-    numpy takes LAPACK) on every spectrum above, scaled by 1e-200, 1 and 1e200 (the rotations'
-    squares would under- or overflow on the unscaled block). Expected: the same bound."""
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    """The compiled per-block version (the same kernels: the closed form, the fallback rule on the
+    scaled block) on every spectrum above, scaled by 1e-200, 1 and 1e200 (the rotations'
+    squares would under- or overflow on the unscaled block). Expected: the same bound, and the
+    numpy driver's values bit for bit."""
+    fast = pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     from numba import njit
 
     @njit
@@ -169,14 +171,14 @@ def test_numba_largest_eigenvalue_matches_numpy_eigvalsh(scale):
         out = np.empty(len(a))
         A, R, V, w = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
         for j in range(len(a)):
-            out[j] = fast._largest_eig(a[j, 0, 0], a[j, 1, 1], a[j, 2, 2], a[j, 0, 1], a[j, 0, 2], a[j, 1, 2],
-                                       A, R, w, V)
+            out[j] = fast._largest_eig(a[j], A, R, w, V)
         return out
 
     rng = np.random.default_rng(8)
     for A in [*_spectra(rng, 500).values(), _near_double_top(rng, 500)]:
         ref = np.linalg.eigvalsh(A)[:, -1]
         assert (np.abs(run(A * scale) / scale - ref) <= LAMBDA_MAX_TOL * _qp(A) + 1e-300).all()
+        assert np.array_equal(run(A * scale), el.largest_eigenvalues(A * scale))
     edge = np.array([np.zeros((3, 3)), np.diag([np.nan, 1, 1]), np.diag([np.inf, 1, 1]), np.diag([-5.0, 0, 0])])
     got = run(edge * scale)
     assert got[0] == 0.0 and np.isnan(got[1:3]).all() and abs(got[3]) <= 1e-15 * 5 * scale
@@ -196,8 +198,11 @@ def test_largest_eigenvalues_edge_cases():
 
 def test_closed_form_carries_the_generic_case():
     """The numpy fallback is for repeated pairs only: random matrices stay in the closed form."""
+    from ductile.kernels.eigen import closed_form_eigh
+
     A = _spectra(np.random.default_rng(3))["random"]
-    _, _, bad = el._closed_form_eigh(A)
+    w, V = np.empty((3, len(A))), np.empty((3, 3, len(A)))
+    bad = closed_form_eigh(np.moveaxis(A, 0, -1), w, V)
     assert bad.mean() < 1e-3
 
 
@@ -253,15 +258,7 @@ def _old_separation(fp, fm, tets, n, rtol=1e-14):
 
 
 def _deformed(mesh_name: str, seed: int):
-    m = committed_mesh(mesh_name)
-    rng = np.random.default_rng(seed)
-    X = m.points
-    Y = (X - X.mean(0)) / np.ptp(X, axis=0).max()
-    x = X + 0.1 * np.ptp(X, axis=0).max() * np.sin(Y @ rng.standard_normal((3, 3)) * 3 + rng.uniform(0, 6, 3))
-    v = rng.standard_normal((len(X), 3))
-    eps_p = 0.02 * rng.standard_normal((m.n_elements, 3, 3))
-    eps_p = 0.5 * (eps_p + np.swapaxes(eps_p, 1, 2))
-    return m, x, v, eps_p - np.trace(eps_p, axis1=1, axis2=2)[:, None, None] * np.eye(3) / 3
+    return deformed_mesh(mesh_name, seed)
 
 
 def _unit_sign(V):
@@ -325,50 +322,24 @@ def test_thesis_cube_first_fracture_is_a_tie():
 
 # ---- numba against numpy -----------------------------------------------------------------------
 
-def test_numba_element_fields_and_sums_agree():
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
-    for mesh_name in ("bar.msh", "sphere.msh"):
-        m, x, v, eps_p = _deformed(mesh_name, 5)
-        B, vol = el.shape_gradients(m.points[m.tets])
-        for update in (False, True):
-            a = evaluate(B, vol, x[m.tets], v[m.tets], MAT, eps_p, viscosity=True, plasticity=update, split=True)
-            b = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, eps_p, viscosity=True, plasticity=update, split=True)
-            for k in ("F", "strain", "strain_rate", "plastic_strain", "elastic_strain", "stress", "stress_tensile",
-                      "stress_compressive", "forces", "forces_tensile", "forces_compressive"):
-                assert _rel(getattr(b, k), getattr(a, k)) <= RTOL, (mesh_name, update, k)
-        g, op = fast.NodeGather(m.tets, m.n_nodes), el.NodeScatter(m.tets, m.n_nodes)
-        assert _rel(g(a.forces), op(a.forces)) <= RTOL
-        zeta = el.separation_tensors(a.forces_tensile, a.forces_compressive, m.tets, m.n_nodes)
-        w = np.linalg.eigvalsh(zeta)
-        vals, vecs = el.largest_eigenpairs(zeta)
-        fv, fvec = g.separation_eigenpairs(a.forces_tensile, a.forces_compressive)
-        assert _rel(fv, vals) <= RTOL
-        sep = (w[:, -1] - w[:, -2]) > 1e-3 * np.abs(w[:, -1]).max()
-        assert sep.mean() > 0.5
-        # as above: u |zeta| / gap < 1e-12
-        assert np.abs(fvec[sep] - vecs[sep]).max() <= 1e-10
-
-
-def test_numba_sums_of_the_pass_equal_the_reference_reductions():
-    """The compiled pass also sums the viscous power and takes the force scale of the split; the
-    reference is :func:`ductile.energy.viscous_power` and :func:`ductile.element.max_abs` of the
-    returned arrays. The power is a sum in another order (blocks of 512, then the blocks): 1e-12
-    relative as for the fields (rounding ~1e-15 for these sizes); the scale is a maximum, so exact."""
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+def test_sums_of_the_evaluation_equal_the_reference_reductions(backend):
+    """Every backend's evaluation also sums the viscous power and takes the force scale of the split;
+    the reference is :func:`ductile.energy.viscous_power` and :func:`ductile.element.max_abs` of the
+    returned arrays: the same kernel and the same sum, so exactly equal; without viscosity and split
+    0 and None; without plasticity no plastic strain and no copy of the strain."""
     from ductile import energy as en
 
     m, x, v, eps_p = _deformed("sphere.msh", 3)
     B, vol = el.shape_gradients(m.points[m.tets])
-    b = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, eps_p, viscosity=True, plasticity=True, split=True)
-    assert b.viscous_power == pytest.approx(en.viscous_power(b.strain_rate, vol, MAT), rel=RTOL)
-    assert b.viscous_power > 0
+    b = backend.evaluate_mesh(B, vol, x, v, m.tets, MAT, eps_p, viscosity=True, plasticity=True, split=True)
+    assert b.viscous_power == en.viscous_power(b.strain_rate, vol, MAT) and b.viscous_power > 0
     assert b.split_force_scale == el.max_abs(b.forces_tensile, b.forces_compressive)
-    c = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, None, viscosity=False, plasticity=False)
+    c = backend.evaluate_mesh(B, vol, x, v, m.tets, MAT, None, viscosity=False, plasticity=False)
     assert c.viscous_power == 0.0 and c.split_force_scale is None
-    assert c.plastic_strain is None and c.elastic_strain is c.strain  # no copy without plasticity (numpy's rule)
+    assert c.plastic_strain is None and c.elastic_strain is c.strain
     x = x.copy()
     x[m.tets[3, 1]] = np.nan
-    d = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, None, viscosity=True, plasticity=False, split=True)
+    d = backend.evaluate_mesh(B, vol, x, v, m.tets, MAT, None, viscosity=True, plasticity=False, split=True)
     assert math.isnan(d.split_force_scale) and math.isnan(el.max_abs(d.forces_tensile, d.forces_compressive))
 
 
@@ -377,7 +348,7 @@ def test_numba_parallel_and_one_thread_give_the_same_bits(monkeypatch):
     blocks: the results must be the same bit for bit (fields, sums, gathers, separation pairs),
     whatever the threads' schedule. Expected: exact equality. (With one numba thread this checks
     the two compiled code paths, not a schedule.)"""
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    fast = pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     m, x, v, eps_p = _deformed("bar.msh", 8)
     B, vol = el.shape_gradients(m.points[m.tets])
     runs = []
@@ -387,7 +358,8 @@ def test_numba_parallel_and_one_thread_give_the_same_bits(monkeypatch):
         g = fast.NodeGather(m.tets, m.n_nodes)
         runs.append([es.forces, es.forces_tensile, es.stress_compressive, es.plastic_strain, es.viscous_power,
                      es.split_force_scale, g(es.forces), *g.separation_eigenpairs(es.forces_tensile,
-                                                                                  es.forces_compressive)])
+                                                                                  es.forces_compressive),
+                     *fast.element_step_bounds(x, m.tets, B, MAT, eps_p).values()])
     assert m.n_elements > 2 * 512  # more than one block per thread
     for a, b in zip(*runs):
         assert np.array_equal(np.asarray(a).view(np.int64), np.asarray(b).view(np.int64))
@@ -399,13 +371,13 @@ def test_numba_warm_up_loads_every_kernel_a_run_takes():
     numba threads) has a compiled signature, and a second process loads them from the cache.
     Expected: all eight kernels typed with 2 threads, the one-thread ones with 1; second source
     "on-disk cache"."""
-    pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     import json
     import os
     import subprocess
     import sys
 
-    code = ("import json; from ductile import fast; w = fast.warm_up(); print(json.dumps(dict(w, typed={"
+    code = ("import json; from ductile.backends import numba_driver as fast; w = fast.warm_up(); print(json.dumps(dict(w, typed={"
             "k: len(getattr(fast, k).signatures) for k in ('_element_kernel', '_element_kernel_serial', "
             "'_gather', '_gather_range', '_separation_kernel', '_separation_block', '_bounds_kernel', "
             "'_bounds_block')})))")
@@ -431,7 +403,7 @@ def test_numba_step_bounds_agree_with_numpy(monkeypatch, plastic, viscous, compr
     Expected: 1e-12 of each field's scale (the same formulas in another summation order; the
     eigenvalues are within 5e-14 of LAPACK on either path); the same limiting node and element
     (the deformed mesh only: the compressed one's nodes tie)."""
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    fast = pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     from ductile.integrate import element_step_bounds, stable_time_step
     from ductile.material import preset
 
@@ -463,7 +435,7 @@ def test_numba_step_bounds_name_the_bad_element_as_numpy_does(fault):
     same refusal naming the same (first) element (NaN), or the same bound (a collapsed element
     has F = 0, so no stiffness: its own limit is inf and the others decide), and the same
     heights (0 or NaN). Expected: identical messages; bounds to 1e-12."""
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    fast = pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     from ductile.integrate import stable_time_step
     from ductile.material import preset
 
@@ -494,25 +466,11 @@ def test_numba_step_bounds_name_the_bad_element_as_numpy_does(fault):
         assert (h_np == h_nb == 0.0) or (np.isnan(h_np) and np.isnan(h_nb))
 
 
-def test_numba_elastic_only_and_nonfinite():
-    fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
-    m, x, v, _ = _deformed("bar.msh", 2)
-    B, vol = el.shape_gradients(m.points[m.tets])
-    a = evaluate(B, vol, x[m.tets], None, MAT, None, viscosity=False, plasticity=False)
-    b = fast.evaluate_mesh(B, vol, x, None, m.tets, MAT, None, viscosity=False, plasticity=False)
-    assert b.strain_rate is None and b.forces_tensile is None and b.plastic_strain is None
-    assert _rel(b.forces, a.forces) <= RTOL
-    x = x.copy()
-    x[m.tets[17, 0]] = np.nan  # a NaN stays a NaN in the element that has it (never silently dropped)
-    b = fast.evaluate_mesh(B, vol, x, v, m.tets, MAT, None, viscosity=True, plasticity=False, split=True)
-    assert not np.isfinite(b.forces[17]).all() and not np.isfinite(b.forces_tensile[17]).all()
-
-
 @pytest.mark.parametrize("fault", ["nan", "inverted"])
 def test_numba_step_check_names_the_element_as_numpy_does(fault):
     """The compiled health screen only decides whether the numpy check runs: the error, its element
     and its step must be those of the reference path (expected: identical messages)."""
-    pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     from ductile.scene import build_simulation
     from ductile.simulation import SimulationError
 
@@ -541,7 +499,7 @@ def test_numba_scene_gives_the_same_fracture_events(scene):
     """Both backends in lockstep: the same events (node, step, status), normals within 1e-9;
     the first event that differs must be a tie (deciding values within 1e-12 relative), after
     which the runs may legitimately part."""
-    pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     from ductile.scene import build_simulation
 
     a = build_simulation(scene, backend="numpy")
@@ -567,12 +525,14 @@ def test_numba_scene_gives_the_same_fracture_events(scene):
     assert any(e.get("kind") == "fracture" for e in a.events), "the scene should fracture within the steps run"
 
 
-def test_numba_thesis_cube_parts_where_the_normal_is_undetermined():
-    """The thesis cube's fracture history differs between the backends; the first difference must be
-    a tie: at its first fracture node 0's largest separation eigenvalue is doubly repeated (within
-    1e-12 relative, test_thesis_cube_first_fracture_is_a_tie), so its normal is any vector of a plane
-    and LAPACK (numpy's fallback) and the Jacobi rotations (numba's) may choose differently."""
-    pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+def test_numba_thesis_cube_parts_only_where_the_normal_is_undetermined():
+    """The thesis cube on both backends: at its first fracture node 0's largest separation
+    eigenvalue is doubly repeated (within 1e-12 relative, test_thesis_cube_first_fracture_is_a_tie),
+    so its normal is any vector of a plane and only the eigensolver's fallback picks one. Both
+    drivers now run the same fallback (the same kernel text), so the histories agree: the same
+    events, normals within 1e-9, over 200 steps with fractures; a first difference, if one appears,
+    must be a tie (deciding values within 1e-12, or a doubly repeated eigenvalue)."""
+    pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     from ductile import backends
     from ductile_verification.cases.thesis import expanding_cube
 
@@ -600,7 +560,7 @@ def test_numba_thesis_cube_parts_where_the_normal_is_undetermined():
                 n = x["node"]
                 assert abs(w[n, -1] - w[n, -2]) <= 1e-12 * abs(w[n, -1]), (n, w[n])
                 return
-    pytest.fail("the backends did not part within 200 steps: the test's premise changed")
+    assert any(e.get("kind") == "fracture" for e in a.events), "the cube should fracture within 200 steps"
 
 
 def _assert_tie(va, vb, fa, fb, tau):
@@ -651,7 +611,7 @@ def test_scene_key_selects_the_backend_and_rejects_others():
 
 def test_run_with_numba_backend_matches_numpy(tmp_path):
     """``ductile run --backend numba`` writes the run of the same physics: final positions agree."""
-    pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
+    pytest.importorskip("ductile.backends.numba_driver", reason="numba not installed (the [fast] extra)")
     from ductile.scene import build_simulation, parse_scene
 
     a = build_simulation(parse_scene(SCENE.format(backend="numpy"), "t.toml"))
@@ -680,7 +640,6 @@ def test_max_abs_is_the_largest_absolute_entry():
     assert math.isnan(el.max_abs(b, a))
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("which", ["plus", "minus"])
 def test_a_nan_element_force_reaches_exactly_its_node(backend, which):
     """A NaN in one element force must come out as a NaN separation eigenvalue at that force's node
@@ -691,9 +650,5 @@ def test_a_nan_element_force_reaches_exactly_its_node(backend, which):
     es = evaluate(B, vol, x[m.tets], None, MAT, None, viscosity=False, plasticity=False, split=True)
     fp, fm = es.forces_tensile.copy(), es.forces_compressive.copy()
     (fp if which == "plus" else fm)[17, 2, 1] = np.nan
-    if backend == "numpy":
-        vals, _ = el.largest_eigenpairs(el.separation_tensors(fp, fm, m.tets, m.n_nodes))
-    else:
-        fast = pytest.importorskip("ductile.fast", reason="numba not installed (the [fast] extra)")
-        vals, _ = fast.NodeGather(m.tets, m.n_nodes).separation_eigenpairs(fp, fm)
+    vals, _ = backend.node_sum(m.tets, m.n_nodes).separation_eigenpairs(fp, fm)
     assert np.flatnonzero(~np.isfinite(vals)).tolist() == [int(m.tets[17, 2])]

@@ -179,14 +179,15 @@ class FractureModel:
     def detect(self, state: State, es: ElementState, scatter_op: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Largest separation eigenvalue and unit eigenvector per node.
 
-        ``scatter_op`` is the mesh's element-to-node sum
-        (:class:`ductile.element.NodeScatter`, or :class:`ductile.fast.NodeGather`,
-        which computes the separation tensors and eigenpairs in one compiled pass).
+        ``scatter_op`` is the mesh's element-to-node sum of the simulation's backend
+        (:meth:`ductile.backends.Backend.node_sum`: :class:`ductile.element.NodeScatter` or
+        :class:`ductile.backends.numba_driver.NodeGather`); its ``separation_eigenpairs`` gives the
+        values (built here from the state when None).
         """
         if es.forces_tensile is None or es.forces_compressive is None:
             raise ValueError("fracture detection needs physics.evaluate(..., split=True)")
         fp, fm = es.forces_tensile, es.forces_compressive
-        big = el.max_abs(fp, fm) if es.split_force_scale is None else es.split_force_scale
+        big = el.max_abs(fp, fm) if es.split_force_scale is None else es.split_force_scale  # None: a hand-made state
         # zeta is homogeneous of degree one in the forces. Its norms square
         # them, which overflows float64 above ~1e154 N (a huge Young's
         # modulus) and underflows below ~1e-154 N; only then are the forces
@@ -196,11 +197,8 @@ class FractureModel:
         if k:
             fp, fm = np.ldexp(fp, k), np.ldexp(fm, k)
         scale = math.ldexp(big, k)  # the scaled forces' largest entry (exact: the factor 2**k is a power of two)
-        if hasattr(scatter_op, "separation_eigenpairs"):
-            vals, vecs = scatter_op.separation_eigenpairs(fp, fm, scale=scale)
-        else:
-            zeta = el.separation_tensors(fp, fm, state.tets, state.n_nodes, scatter_op=scatter_op, scale=scale)
-            vals, vecs = el.largest_eigenpairs(zeta)
+        op = el.NodeScatter(state.tets, state.n_nodes) if scatter_op is None else scatter_op
+        vals, vecs = op.separation_eigenpairs(fp, fm, scale=scale)
         if k:
             vals = np.ldexp(vals, -k)
         check_finite("separation eigenvalue", vals, index_name="node")
