@@ -246,7 +246,8 @@ def test_huge_grid_is_counted_first_and_refused(tmp_path):
     with pytest.raises(SweepError, match="case 0 = -1.0"):
         parse_sweep(_grid(3).replace('"time.duration" = [0.0001', '"time.duration" = [-1.0'), "g.toml")
     spec = parse_sweep(_grid(3), max_cases=9)
-    assert [(c.overrides["time.duration"], c.overrides["material.toughness"]) for c in spec.cases[:4]] == \
+    first = spec.cases[:4]
+    assert [(c.overrides["time.duration"], c.overrides["material.toughness"]) for c in first] == \
         [(1e-4, 1.0), (1e-4, 2.0), (1e-4, 3.0), (2e-4, 1.0)]
     assert len(spec.cases) == 9 and spec.cases[4].scene().data["time"]["duration"] == 2e-4
 

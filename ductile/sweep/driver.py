@@ -131,7 +131,8 @@ def _split(spec: SweepSpec, sweep_dir: str | os.PathLike, resume: bool) -> tuple
     """Rows of the cases already complete (``resume``; results collected again) and the cases to run."""
     rows, todo = {}, []
     d = str(Path(sweep_dir).absolute())
-    for c in spec.cases:
+    cases = spec.cases
+    for c in cases:
         row = completed_row(c, d, spec.collect, spec.derived) if resume else None
         if row is None:
             todo.append(c)
