@@ -297,6 +297,7 @@ def rotation_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
     Examples
     --------
     >>> import numpy as np
+    >>> from ductile.loads import rotation_matrix
     >>> np.round(rotation_matrix(np.array([0.0, 0.0, 1.0]), np.pi / 2) @ [1.0, 0.0, 0.0], 12)
     array([0., 1., 0.])
     """

@@ -60,6 +60,7 @@ def averaging_operator(rest: np.ndarray, tets: np.ndarray, vol: np.ndarray, radi
     A single element: every node averages over it alone.
 
     >>> import numpy as np
+    >>> from ductile.fracture.averaging import averaging_operator
     >>> W = averaging_operator(np.eye(4, 3), np.array([[3, 0, 1, 2]]), np.array([1 / 6]), 0.5)
     >>> W.toarray().ravel().tolist()
     [1.0, 1.0, 1.0, 1.0]
