@@ -102,7 +102,7 @@ def test_installed_version_is_the_package_version(installed):
 
 def test_data_command_points_into_the_wheel(installed):
     for kind, member in (("golden", "element_uniaxial.json"), ("sweeps", "mesh_convergence.toml"),
-                         ("meshes", "bar.msh")):
+                         ("meshes", "bar.msh"), ("validation", "torsion.toml")):
         r = _run(installed, "-m", "ductile", "data", kind)
         assert r.returncode == 0, r.stderr
         folder = Path(r.stdout.strip())
@@ -146,6 +146,15 @@ def test_both_oracles_from_wheel(installed):
         r = _run(installed, "-m", "ductile", "oracle", kind, "-", stdin=json.dumps(case["input"]))
         assert r.returncode == 0, r.stderr[-2000:]
         assert json.loads(r.stdout)  # a JSON document came back
+
+
+def test_oracle_reads_a_shipped_golden_file_as_it_is(installed):
+    # ductile oracle element "$(ductile data golden)/element_uniaxial.json", as the README shows it
+    folder = _run(installed, "-m", "ductile", "data", "golden").stdout.strip()
+    r = _run(installed, "-m", "ductile", "oracle", "element", f"{folder}/element_uniaxial.json")
+    assert r.returncode == 0, r.stderr[-2000:]
+    expected = json.loads((Path(folder) / "element_uniaxial.json").read_text())["expected"]
+    assert len(json.loads(r.stdout)["elements"]) == len(expected["elements"])
 
 
 def test_verify_quick_from_wheel(installed):
