@@ -19,6 +19,8 @@ class                              raised when
 :class:`ParamError`                a run parameter is refused (table and key)
 :class:`ConditionConflictError`    two kinematic conditions prescribe one node component
 :class:`CommandError`              a command-line request cannot be carried out
+:class:`DirectoryLockedError`      another process writes the directory (a CommandError;
+                                   names the directory and the holder's pid)
 :class:`NonFiniteError`            a NaN or infinity appeared (element, step)
 :class:`SimulationError`           a run cannot go on (NaN, inverted element)
 :class:`TopologyError`             incremental topology disagrees with a rebuild
@@ -43,6 +45,7 @@ __all__ = [
     "ParamError",
     "ConditionConflictError",
     "CommandError",
+    "DirectoryLockedError",
     "NonFiniteError",
     "SimulationError",
     "TopologyError",
@@ -110,6 +113,23 @@ class ConditionConflictError(InputError):
 
 class CommandError(DuctileError):
     """An expected failure of a command: printed as one line, exit code 2."""
+
+
+class DirectoryLockedError(CommandError):
+    """A run directory or sweep folder is locked by another writing process.
+
+    Attributes
+    ----------
+    path : str or None
+        The locked directory.
+    pid : int or None
+        The holder's process id (None when it could not be read).
+    """
+
+    def __init__(self, message: str, path: object = None, pid: int | None = None) -> None:
+        super().__init__(message)
+        self.path = None if path is None else str(path)
+        self.pid = pid
 
 
 class NonFiniteError(DuctileError, FloatingPointError):
