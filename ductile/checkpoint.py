@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["RunPlan", "save", "restore", "atomic_path"]
+__all__ = ["RunPlan", "save", "restore", "load", "atomic_path"]
 
 
 @dataclass
@@ -197,8 +197,35 @@ def _restore_control(sim, ex: dict) -> None:
         sim._cached = f
 
 
-def restore(sim, path: str | os.PathLike) -> None:
+def load(path: str | os.PathLike):
+    """Read a file written by :func:`save` once, as a :class:`~ductile.state.State` with its ``extra`` arrays.
+
+    Raises
+    ------
+    CommandError
+        The file is missing, truncated or not a checkpoint (a bad zip, an
+        early end of file, a missing array); the message names the file.
+    """
+    import zipfile
+
+    from .errors import CommandError, MeshError
+    from .state import load_state
+
+    try:
+        return load_state(path)
+    except (zipfile.BadZipFile, EOFError, KeyError, ValueError, OSError) as e:
+        if isinstance(e, MeshError):
+            raise
+        what = "truncated or corrupt" if isinstance(e, (zipfile.BadZipFile, EOFError)) else "unreadable"
+        raise CommandError(f"{path}: {what} checkpoint ({type(e).__name__}: {e}); it cannot be continued: "
+                           f"start the run again (--overwrite)") from None
+
+
+def restore(sim, path) -> None:
     """Continue ``sim`` (built from the same scene) from a file written by :func:`save`.
+
+    ``path`` is the file, or the :class:`~ductile.state.State` :func:`load`
+    read from it (so that one reading serves the caller and the restore).
 
     Restores the mesh, node sets, plastic strain, fracture model (topology,
     origins, event log, fragment history), energy ledger, impulses, step
@@ -207,9 +234,9 @@ def restore(sim, path: str | os.PathLike) -> None:
     Files of older versions (state and energies only) continue with the step
     re-evaluated.
     """
-    from .state import load_state
+    from .state import State, load_state
 
-    st = load_state(path)
+    st = path if isinstance(path, State) else load_state(path)
     missing = [c._mask_name for c in sim.conditions if c._mask_name not in st.mask_names]
     if missing:
         raise ValueError(f"{path}: saved state lacks the node sets {missing} of this simulation")

@@ -22,7 +22,52 @@ import numpy as np
 from .errors import MeshError
 from .mesh import TetMesh
 
-__all__ = ["box", "cylinder", "sphere", "from_geo"]
+__all__ = ["box", "cylinder", "sphere", "from_geo", "estimate_elements", "element_limit", "MAX_ELEMENTS"]
+
+#: Volume of the regular tetrahedron of edge 1 (1 / (6 sqrt 2)).
+_REGULAR_TET = 1.0 / (6.0 * math.sqrt(2.0))
+#: gmsh's count at ``MeshSizeMax = h`` over ``V / (h^3 / (6 sqrt 2))``: measured 0.55-0.90 on two
+#: boxes, a cylinder and a sphere at h = 0.05, 0.025, 0.0125 (1032 to 64184 tetrahedra; the ratio
+#: falls towards 0.55 as the mesh gets finer), so 1 is a rounded upper value.
+_COUNT_FACTOR = 1.0
+#: Meshes estimated above this many tetrahedra are refused unless forced (:func:`element_limit`):
+#: about 1.5 GB of gmsh memory while meshing and, at the ~1000 steps/s of a thousand-element mesh,
+#: days of stepping; the largest built-in scene has about 20 000.
+MAX_ELEMENTS = 2_000_000
+_limit: list[float | None] = [MAX_ELEMENTS]
+
+
+@contextlib.contextmanager
+def element_limit(limit: float | None) -> Iterator[None]:
+    """Within the block, refuse meshes estimated above ``limit`` tetrahedra (None: no limit; ``--force``)."""
+    old = _limit[0]
+    _limit[0] = limit
+    try:
+        yield
+    finally:
+        _limit[0] = old
+
+
+def estimate_elements(volume: float, h: float) -> float:
+    """Tetrahedra gmsh makes for a body of ``volume`` [m^3] at element size ``h`` [m] (an estimate).
+
+    ``volume / (h^3 / (6 sqrt 2))``, the count of regular tetrahedra of edge ``h``, times
+    the measured ratio of gmsh's count to it (:data:`_COUNT_FACTOR`).
+    """
+    with np.errstate(over="ignore", divide="ignore"):
+        return float(_COUNT_FACTOR * np.float64(volume) / (_REGULAR_TET * np.float64(h) ** 3))
+
+
+def _check_estimate(volume: float, h: float | None, what: str) -> None:
+    """Refuse, before gmsh meshes, a body whose element estimate is above the limit."""
+    limit = _limit[0]
+    if h is None or limit is None:
+        return
+    n = estimate_elements(volume, h)
+    if n > limit:
+        raise MeshError(f"{what} at h = {h:.3g} m would have about {n:.3g} tetrahedra (volume {volume:.3g} m^3), "
+                        f"over the limit of {limit:.3g}: give a larger h, or `ductile run --force` (meshing.element_limit(None)) "
+                        f"to mesh it anyway")
 
 
 def _check_output(output: str | os.PathLike | None) -> None:
@@ -78,12 +123,47 @@ def _session(h: float | None) -> Iterator[Any]:
                 raise ValueError(f"gmsh: {e}") from None
             raise
     finally:
-        gmsh.finalize()
+        if _busy[0]:  # interrupted while gmsh meshes in its thread: finalizing now could crash it
+            _busy[0] = False
+        else:
+            gmsh.finalize()
+
+
+def _generate(gmsh) -> None:
+    """``gmsh.model.mesh.generate(3)`` in a worker thread, so that Ctrl-C reaches Python while gmsh meshes.
+
+    The main thread waits in short joins, where a KeyboardInterrupt is raised at once; gmsh then
+    goes on in the (daemon) thread until it ends or the process exits, and this session is not
+    finalized (``_session`` skips it), since gmsh is busy.
+    """
+    import threading
+
+    failure: list[BaseException] = []
+
+    def work() -> None:
+        try:
+            gmsh.model.mesh.generate(3)
+        except BaseException as e:  # handed to the main thread
+            failure.append(e)
+
+    t = threading.Thread(target=work, name="gmsh-generate", daemon=True)
+    t.start()
+    try:
+        while t.is_alive():
+            t.join(0.05)
+    except KeyboardInterrupt:
+        _busy[0] = True
+        raise
+    if failure:
+        raise failure[0]
+
+
+_busy = [False]
 
 
 def _extract(gmsh, output: str | os.PathLike | None) -> TetMesh:
     """Turn the current gmsh model's tetrahedra into a TetMesh."""
-    gmsh.model.mesh.generate(3)
+    _generate(gmsh)
     if output is not None:
         p = Path(output)
         if p.suffix.lower() == ".msh":
@@ -171,6 +251,7 @@ def box(size: Sequence[float], h: float, origin: Sequence[float] = (0.0, 0.0, 0.
     if origin_.shape != (3,) or not np.all(np.isfinite(origin_)):
         raise ValueError(f"box origin must be three finite numbers, got {origin_.tolist()}")
     _check_output(output)
+    _check_estimate(float(np.prod(size_)), h, f"a box of {' x '.join(f'{x:g}' for x in size_)} m")
     with _session(h) as gmsh:
         v = gmsh.model.occ.addBox(*origin_, *size_)
         gmsh.model.occ.synchronize()
@@ -191,6 +272,7 @@ def cylinder(radius: float, length: float, h: float, axis: int = 0,
     if not (0 < radius < math.inf and 0 < length < math.inf):
         raise ValueError(f"cylinder radius and length must be positive (finite), got {radius}, {length}")
     _check_output(output)
+    _check_estimate(math.pi * radius**2 * length, h, f"a cylinder of radius {radius:g} m and length {length:g} m")
     d = np.zeros(3)
     d[axis] = length
     with _session(h) as gmsh:
@@ -213,6 +295,7 @@ def sphere(radius: float, h: float, center: Sequence[float] = (0.0, 0.0, 0.0),
     if not np.all(np.isfinite(np.asarray(center, dtype=float))) or np.shape(center) != (3,):
         raise ValueError(f"sphere center must be three finite numbers, got {list(center)}")
     _check_output(output)
+    _check_estimate(4.0 / 3.0 * math.pi * radius**3, h, f"a sphere of radius {radius:g} m")
     with _session(h) as gmsh:
         v = gmsh.model.occ.addSphere(*center, radius)
         gmsh.model.occ.synchronize()
@@ -241,4 +324,7 @@ def from_geo(path: str | os.PathLike, h: float | None = None,
             vols = [t for _, t in gmsh.model.getEntities(3)]
             if vols:
                 gmsh.model.addPhysicalGroup(3, vols)
+        if h is not None:  # the bounding box's volume: an upper bound of the body's
+            x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(-1, -1)
+            _check_estimate(max(0.0, (x1 - x0) * (y1 - y0) * (z1 - z0)), h, f"{path.name} (its bounding box)")
         return _extract(gmsh, output)

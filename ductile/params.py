@@ -36,7 +36,7 @@ from .errors import ParamError
 
 __all__ = ["Spec", "ParamError", "PhysicsParams", "TimeParams", "OutputParams", "FractureParams",
            "ContactParams", "TABLES", "DOCUMENTS", "FIELDS", "INTEGRATORS", "STANDARD_GRAVITY", "markdown_table",
-           "update_markdown"]
+           "update_markdown", "MIN_ONSET_STRAIN", "fracture_onset_strain"]
 
 #: Output fields (VTU): node fields, then element fields.
 FIELDS = ("displacement", "velocity", "separation_eigenvalue",
@@ -279,10 +279,11 @@ class PhysicsParams(_Params):
                                 none="the process default (numpy; `ductile verify --backend` sets it)")
 
     def switches_that_do_nothing(self, material: Any, criterion: str = "force") -> list[tuple[str, str]]:
-        """``(key, reason)`` for each switch turned on that ``material`` makes a no-op.
+        """``(key, reason)`` for each switch turned on that ``material`` makes a no-op, or makes endless.
 
         ``criterion`` is the fracture criterion (``[fracture] criterion``): it decides whether the
-        material's ``toughness`` or its ``fracture_stress`` must be finite.
+        material's ``toughness`` or its ``fracture_stress`` must be finite, and positive (a
+        threshold of 0 cracks every node under any tension at every step: the run never ends).
         """
         out = []
         if self.viscosity and not material.viscous:
@@ -296,7 +297,30 @@ class PhysicsParams(_Params):
             what = "fracture_stress (criterion \"stress\")" if criterion == "stress" else "toughness"
             out.append(("fracture", f"is true but the material's {what} is infinite: "
                                     "the switch would do nothing"))
+        elif self.fracture and not getattr(material, threshold) > 0:
+            out.append(("fracture", f"is true but the material's {threshold} is {getattr(material, threshold):g} "
+                                    f"(fracture with {threshold} 0: every node under any tension cracks at every "
+                                    f"step, the run would never end): give a positive {threshold}"))
         return out
+
+
+#: Fracture whose threshold is reached at an elastic strain below this is refused (unless forced):
+#: the strain a moving body carries from rounding alone (float64 positions differ from a rigid
+#: motion by 1e-13 to 1e-10 relative after many steps) and from its own elastic waves then cracks
+#: node after node, each split makes smaller elements and a smaller stable step, and the run does
+#: not end (a toughness of 1e-9 N made 193 000 events in 17 steps).
+MIN_ONSET_STRAIN = 1e-9
+
+
+def fracture_onset_strain(material: Any, criterion: str, node_area: float) -> float:
+    """The elastic strain at which fracture starts: threshold stress over Young's modulus.
+
+    The threshold stress is ``fracture_stress`` (criterion ``"stress"``) or ``toughness``
+    over ``node_area`` [m^2], the area a node's separation tensor collects its force from
+    (criterion ``"force"``, docs/method.md §6.1). Compare with :data:`MIN_ONSET_STRAIN`.
+    """
+    stress = material.fracture_stress if criterion == "stress" else material.toughness / node_area
+    return float(stress / material.young)
 
 
 @dataclass(frozen=True)

@@ -178,7 +178,8 @@ class Simulation:
                 raise ValueError("fracture is not available in this build (ductile.fracture.model is missing)") from None
             params = {k: v for k, v in self.fracture_params.items() if k != "enabled"}
             self.model = _fracture.FractureModel(self.state, material, params)
-        self.wall_time = 0.0
+        self.wall_time = 0.0  # [s] in run(), over every leg of a resumed run (up to its last checkpoint)
+        self._leg_start: float | None = None
         self.plan: RunPlan | None = None
         self.max_penetration = 0.0
         self._refresh()
@@ -536,7 +537,7 @@ class Simulation:
             left = plan.t_start + plan.duration - self.state.t
             bar = tqdm(total=max(1, int(math.ceil(left / self.dt))), unit="step", dynamic_ncols=True,
                        desc=self.name)
-        wall0 = time.perf_counter()
+        wall0 = self._leg_start = time.perf_counter()
         try:
             if fresh:
                 if writer is not None:
@@ -548,9 +549,15 @@ class Simulation:
                     between_steps(self, plan)
         finally:
             self.wall_time += time.perf_counter() - wall0
+            self._leg_start = None
             if bar is not None:
                 bar.close()
         return self
+
+    def elapsed_wall_time(self) -> float:
+        """Wall time [s] spent in :meth:`run` so far, the leg under way included (checkpoints save it)."""
+        start = getattr(self, "_leg_start", None)
+        return self.wall_time + (time.perf_counter() - start if start is not None else 0.0)
 
     def _advance(self, plan: "RunPlan", writer, bar) -> None:
         """One step of the schedule, or the output of the frame it reached."""

@@ -46,7 +46,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``ductile`` console script."""
+    """Entry point of the ``ductile`` console script (Ctrl-C anywhere: one line, exit status 130)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # while importing the commands, or a command without its own handling
+        print("ductile: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -54,14 +54,17 @@ def _start(args: argparse.Namespace) -> tuple[object, dict, Path]:
     from ..output.rundir import resume_run, run_scene
     from ..scene import load_scene
 
-    if args.resume:
+    if args.resume is not None:
+        if not args.resume.strip():
+            raise CommandError("--resume needs the run directory to continue (got an empty path): "
+                               "give the folder `ductile run` wrote, e.g. --resume runs/bar_break")
         given = [o for o, v in (("a scene", args.scene != DEFAULT_SCENE), ("-o", args.output),
                                 ("--overwrite", args.overwrite), ("--dt", args.dt is not None),
                                 ("--integrator", args.integrator), ("--duration", args.duration is not None),
                                 ("--frames", args.frames is not None)) if v]
         if given:
             raise CommandError(f"--resume continues the run as it was started: {given[0]} cannot be given with it")
-        sim, summary = resume_run(args.resume, progress=not args.quiet)
+        sim, summary = resume_run(args.resume, progress=not args.quiet, backend=args.backend)
         return sim, summary, Path(args.resume)
     sc = load_scene(args.scene)
     out = Path(args.output) if args.output else Path("runs") / sc.name
@@ -80,8 +83,8 @@ def _start(args: argparse.Namespace) -> tuple[object, dict, Path]:
 
 def _target(args: argparse.Namespace) -> Path | None:
     """The run directory the arguments name (None when it comes from a scene that failed to load)."""
-    if args.resume or args.output:
-        return Path(args.resume or args.output)
+    if args.resume is not None or args.output:
+        return Path(args.resume if args.resume is not None else args.output)
     try:
         from ..scene import load_scene
 
@@ -91,6 +94,7 @@ def _target(args: argparse.Namespace) -> Path | None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from ..errors import RunInterrupted
     from ..simulation import SimulationError, StepTooLargeWarning
 
     out = Path(args.resume or args.output or "runs")
@@ -105,6 +109,13 @@ def _run(args: argparse.Namespace) -> int:
             print(f"ductile run: error: {e}" + (f" (partial outputs in {where})" if where and where.exists() else ""),
                   file=sys.stderr)
             return 3
+        except RunInterrupted as e:  # a stop request before the first step: nothing was written
+            where = _target(args)
+            print(f"ductile run: {e} before the run started; "
+                  + (f"{where} is as it was" if args.resume is not None else "nothing was written"), file=sys.stderr)
+            return 128 + e.signum
+        except OSError as e:
+            raise _disk_error(e, _target(args)) from None
         except KeyboardInterrupt:  # before the run's own handling (reading, meshing) or a second Ctrl-C
             where = _target(args)
             print("ductile run: interrupted" + (f"; the last checkpoint in {where} can be resumed"
@@ -121,6 +132,18 @@ def _run(args: argparse.Namespace) -> int:
     else:
         _report(sim, summary, out)
     return 0
+
+
+def _disk_error(e: OSError, where: Path | None) -> Exception:
+    """A full disk (or quota) said as such: the file, and that ``--resume`` continues after freeing space."""
+    import errno
+
+    if e.errno not in (errno.ENOSPC, errno.EDQUOT):
+        return e
+    resumable = where is not None and (where / "checkpoint.npz").is_file()
+    return CommandError(f"{e.filename or where}: no space left on the device ({e.strerror})"
+                        + (f"; the last checkpoint is kept: free some space, then `ductile run --resume {where}`"
+                           if resumable else "; free some space and run again"))
 
 
 def _report(sim, summary: dict, out: Path) -> None:

@@ -126,6 +126,12 @@ class DirectoryLock:
         finally:
             os.close(fd)  # closing the last descriptor releases the flock
 
+    def __del__(self) -> None:  # a lock object dropped without release (the kernel frees it at exit anyway)
+        try:
+            self.release()
+        except Exception:
+            pass
+
     def __enter__(self) -> "DirectoryLock":
         return self.acquire()
 

@@ -47,12 +47,13 @@ import numpy as np
 
 from .. import __version__
 from .. import element as el
-from ..errors import RunInterrupted
+from ..errors import CommandError, RunInterrupted
 from ..params import FIELDS, OutputParams
 from ..io import to_jsonable
+from .lock import DirectoryLock
 from .ownership import Ownership
 
-__all__ = ["RunDirectory", "run_scene", "resume_run", "frame_fields"]
+__all__ = ["RunDirectory", "run_scene", "resume_run", "frame_fields", "check_step", "check_fracture"]
 
 
 def frame_fields(sim, fields: Sequence[str] = FIELDS) -> tuple[dict, dict]:
@@ -124,30 +125,66 @@ class RunDirectory:
 
     def __init__(self, path: str | os.PathLike, overwrite: bool = False, fields: Sequence[str] = OutputParams.fields,
                  vtu: bool = OutputParams.vtu, pictures: bool = OutputParams.pictures, resume: bool = False,
-                 info: dict | None = None) -> None:
+                 info: dict | None = None, lock: DirectoryLock | None = None) -> None:
         from .ownership import check_target
 
         self.path = Path(path)
         self.created = False
-        if resume:
-            self.owner = Ownership.open(self.path)
-            self.owner.sweep()  # temporary files of a killed process
-        else:
-            todo = check_target(self.path, overwrite)
-            self.created = todo == "create"
-            if todo == "clear":
-                Ownership.open(self.path).clear()
-            self.path.mkdir(parents=True, exist_ok=True)
-            self.owner = Ownership(self.path)
-            if info:
-                self.owner.info["run"] = info
-                self.owner._save()
+        self.resumed = resume
+        self.aside: Path | None = None
         self.fields = list(fields)
         self.vtu = vtu
         self.pictures = pictures
         self.files: list[Path] = []
         self.times: list[float] = []
         self._bounds: tuple[np.ndarray, np.ndarray] | None = None
+        if resume:
+            self.lock = lock or DirectoryLock(self.path).acquire()
+            self.owner = Ownership.open(self.path, "resume it")
+            self.owner.sweep()  # temporary files of a killed process (no other writer: we hold the lock)
+            return
+        todo = check_target(self.path, overwrite)
+        self.created = todo == "create"
+        self.path.mkdir(parents=True, exist_ok=True)
+        try:
+            self.lock = lock or DirectoryLock(self.path).acquire()
+        except BaseException:
+            if self.created and not any(self.path.iterdir()):
+                self.path.rmdir()
+            raise
+        try:
+            if check_target(self.path, overwrite) == "clear":  # again, now that no one else writes it
+                old = Ownership.open(self.path)
+                old.drop_aside()  # an older run still set aside by an earlier --overwrite
+                self.aside = old.set_aside()
+            self.owner = Ownership(self.path)
+            if info or self.aside:
+                if info:
+                    self.owner.info["run"] = info
+                if self.aside:
+                    self.owner.info["aside"] = self.aside.name
+                self.owner._save()
+        except BaseException:
+            self._put_back()
+            raise
+
+    def _put_back(self) -> None:
+        """Undo the start of a run that wrote nothing: the old run moved back, a folder we made removed, the lock freed."""
+        from .ownership import MARKER
+
+        if self.aside is not None and self.aside.is_dir():
+            (self.path / MARKER).unlink(missing_ok=True)
+            for e in sorted(self.aside.iterdir()):
+                os.rename(e, self.path / e.name)
+            self.aside.rmdir()
+            self.aside = None
+        self.lock.release()
+        if self.created and self.path.is_dir() and not any(self.path.iterdir()):
+            self.path.rmdir()
+
+    def close(self) -> None:
+        """Release the directory's lock (the process no longer writes it)."""
+        self.lock.release()
 
     def frame(self, sim) -> None:
         """Write the current state as the next frame."""
@@ -170,35 +207,61 @@ class RunDirectory:
             self._picture(sim, "first_frame.png")
 
     # ---- checkpoints ---------------------------------------------------------------------
-    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
-        """The writer's part of a checkpoint: the frames written so far and the picture bounds."""
+    def checkpoint_arrays(self, sim=None) -> dict[str, np.ndarray]:
+        """The writer's part of a checkpoint: the frames written so far, the picture bounds and the wall time so far."""
         out = {"run:frame_times": np.asarray(self.times, dtype=float),
                "run:frame_files": np.array([str(f.relative_to(self.path)) for f in self.files], dtype=str)}
+        if sim is not None:
+            out["run:wall_time"] = np.array(sim.elapsed_wall_time())
         if self._bounds is not None:
             out["run:bounds"] = np.array(self._bounds, dtype=float)
         return out
 
-    def load_checkpoint_arrays(self, extra: dict) -> None:
-        """Take back the frames of :meth:`checkpoint_arrays` (frames written after it are rewritten)."""
+    def load_checkpoint_arrays(self, extra: dict) -> float:
+        """Take back the frames of :meth:`checkpoint_arrays` (frames written after it are rewritten).
+
+        Returns the wall time the run had spent when the checkpoint was written [s].
+
+        Raises
+        ------
+        CommandError
+            A frame (or ``first_frame.png``) written before the checkpoint is
+            missing or is not what the run wrote (size and hash in the manifest):
+            the run cannot be continued to a complete directory.
+        """
+        from ..errors import CommandError
+
+        if "run:frame_times" not in extra or "run:frame_files" not in extra:
+            raise CommandError(f"{self.path / 'checkpoint.npz'}: not a checkpoint of a run directory (no frame list)")
         self.times = [float(t) for t in extra["run:frame_times"]]
-        self.files = [self.path / str(f) for f in extra["run:frame_files"]]
+        rels = [str(f) for f in extra["run:frame_files"]]
+        self.files = [self.path / r for r in rels]
         if "run:bounds" in extra:
             b = np.asarray(extra["run:bounds"], dtype=float)
             self._bounds = (b[0], b[1])
+        before = rels + (["first_frame.png"] if "first_frame.png" in self.owner.manifest else [])
+        bad = self.owner.verify(before)
+        if bad:
+            raise CommandError(f"{self.path}/{bad[0]}: written before the checkpoint and needed by the resumed run "
+                               f"({len(bad)} such files): the run cannot be completed from it; start it again "
+                               f"with --overwrite")
+        return float(extra["run:wall_time"]) if "run:wall_time" in extra else 0.0
 
     def checkpoint(self, sim) -> Path:
         """Write ``checkpoint.npz``: the simulation (:func:`ductile.checkpoint.save`) and the frames so far."""
         from ..checkpoint import save
 
-        extra = self.checkpoint_arrays()
+        extra = self.checkpoint_arrays(sim)
         return self.owner.put("checkpoint.npz", lambda p: save(sim, p, extra=extra, atomic=False))
 
     def discard(self) -> None:
         """Remove everything this run wrote (a run that failed before its first frame leaves nothing).
 
-        The folder itself goes only when this run created it.
+        The folder itself goes only when this run created it; an old run an
+        ``--overwrite`` moved aside comes back.
         """
-        self.owner.remove_all(remove_folder=self.created)
+        self.owner.remove_all(remove_folder=False)
+        self._put_back()
 
     # ---- final outputs ---------------------------------------------------------------------
     def _picture(self, sim, name: str) -> None:
@@ -257,24 +320,53 @@ class RunDirectory:
         return hist
 
     def finish(self, sim, status: str = "ok", error: str | None = None) -> dict:
-        """Write the ``.pvd``, ``state.npz``, ``summary.json``, energy files and pictures.
+        """Write the final outputs; ``summary.json`` last, and only then remove ``checkpoint.npz``.
 
-        ``checkpoint.npz`` is kept only when the run can be resumed
-        (``status == "interrupted"``).
+        Order (the life cycle in ``docs/scenes.md``): ``run.pvd``, ``state.npz``,
+        energy files and pictures, fracture files; every listed file checked
+        against the manifest (size and SHA-256); ``summary.json`` (atomically);
+        then the checkpoint is removed, unless the run can be resumed
+        (``status == "interrupted"``), and an old run set aside by
+        ``--overwrite`` is deleted. A process killed anywhere before
+        ``summary.json`` is in place leaves the checkpoint, so ``--resume``
+        finishes the run.
+
+        Raises
+        ------
+        CommandError
+            A file the run wrote is missing or changed (the run is not called complete).
         """
         from ..checkpoint import save
+        from ..errors import CommandError
         from ..io import write_pvd
-        from ..plasticity import plastic_summary
 
         if self.vtu and self.files:
             files, times = list(self.files), self.times[: len(self.files)]
             self.owner.put("run.pvd", lambda p: write_pvd(p, files, times))
         self.owner.put("state.npz", lambda p: save(sim, p, atomic=False))
-        if status != "interrupted":
-            self.owner.disown("checkpoint.npz")
         self._energy_files(sim)
+        fracture = self._fracture(sim)
+        keep = status == "interrupted"
+        listed = sorted(r for r in self.owner.manifest if not r.endswith("/") and r != "summary.json"
+                        and (keep or r != "checkpoint.npz"))
+        bad = self.owner.verify(listed)
+        if bad:
+            raise CommandError(f"{self.path}/{bad[0]}: an output of this run is missing or changed ({len(bad)} such "
+                               f"files), so the run is not complete; run it again with --overwrite")
+        summary = self._summary(sim, status, error, fracture, listed + ["summary.json"])
+        text = json.dumps(to_jsonable(summary), indent=2) + "\n"
+        self.owner.put("summary.json", lambda p: p.write_text(text))
+        if not keep:
+            self.owner.disown("checkpoint.npz")
+        self.owner.drop_aside()
+        self.aside = None
+        return summary
+
+    def _summary(self, sim, status: str, error: str | None, fracture: dict | None, files: list[str]) -> dict:
+        from ..plasticity import plastic_summary
+
         steps = sim.state.step
-        summary = {
+        return {
             "scene": sim.scene or {"name": sim.name},
             "version": __version__,
             "status": status,
@@ -290,18 +382,14 @@ class RunDirectory:
             "energies": {"initial": sim.history[0] if sim.history else None,
                          "final": sim.history[-1] if sim.history else None},
             "events": sim.events,
-            "fracture": self._fracture(sim),
+            "fracture": fracture,
             "impulses": sim.impulses(),
             "max_penetration": sim.max_penetration,
             "plastic_strain": (plastic_summary(sim.state.plastic_strain, sim.state.vol, sim.material.plastic_limit)
                                if sim.plasticity else None),
             "warnings": sim.warnings,
-            "files": sorted({r for r in self.owner.manifest if not r.endswith("/")} | {"summary.json"}),
+            "files": sorted(files),
         }
-        text = json.dumps(to_jsonable(summary), indent=2) + "\n"
-        self.owner.put("summary.json", lambda p: p.write_text(text))
-        return summary
-
 
 #: A user step above this multiple of the stable bound is refused unless forced. The
 #: default bound carries a Courant factor of 0.5, so twice the bound is the stability
@@ -315,7 +403,7 @@ CHECKPOINT_EVERY = OutputParams.checkpoint_every
 class _Controller:
     """Between steps: periodic checkpoints and the stop request of a signal (``Simulation.run``'s hook)."""
 
-    def __init__(self, writer: RunDirectory, every: float) -> None:
+    def __init__(self, writer: RunDirectory | None, every: float) -> None:
         import time
 
         self.writer, self.every = writer, every
@@ -331,7 +419,7 @@ class _Controller:
     def __call__(self, sim, plan) -> None:
         if self.signum is not None:
             raise RunInterrupted(self.signum)
-        if self._clock() - self.last >= self.every:
+        if self._clock() - self.last >= self.every and self.writer is not None:
             self.writer.checkpoint(sim)
             self.last = self._clock()
 
@@ -361,11 +449,56 @@ def check_step(sim, force: bool = False) -> None:
                          f"times is refused): the run would blow up; pass --force (force=True) to run it anyway")
 
 
-def _execute(sim, writer: RunDirectory, every: float, progress: bool, **run_kw) -> tuple[object, dict]:
-    """Run with checkpoints and signal handling; write the outputs whatever the ending."""
-    from ..simulation import SimulationError
+def check_fracture(sim, force: bool = False) -> None:
+    """Refuse fracture that starts at an elastic strain below :data:`ductile.params.MIN_ONSET_STRAIN` unless ``force``.
 
-    ctl = _Controller(writer, every)
+    The area a node collects force from is taken as the median element's ``volume^(2/3)``.
+    """
+    from ..errors import InputError
+    from ..params import MIN_ONSET_STRAIN, fracture_onset_strain
+
+    if sim.model is None or force:
+        return
+    criterion = (sim.fracture_params or {}).get("criterion", "force")
+    area = float(np.median(sim.state.vol)) ** (2.0 / 3.0)
+    strain = fracture_onset_strain(sim.material, criterion, area)
+    if strain < MIN_ONSET_STRAIN:
+        key = "fracture_stress" if criterion == "stress" else "toughness"
+        raise InputError(f"material {key} {getattr(sim.material, key):.3g} starts fracture at an elastic strain of "
+                         f"{strain:.2g} (Young's modulus {sim.material.young:.3g} Pa, node area {area:.3g} m^2), "
+                         f"below {MIN_ONSET_STRAIN:g}: rounding and wave noise alone would crack node after node "
+                         f"and the run would not end; give a larger {key}, or --force to run it anyway")
+
+
+def _execute(sim, open_writer: Callable[[], RunDirectory], every: float, progress: bool,
+             **run_kw) -> tuple[object, dict]:
+    """Open the run directory, run with checkpoints, write the outputs whatever the ending; all under signal handling.
+
+    SIGINT and SIGTERM are stop requests from before the run directory is
+    opened until the final outputs are written (a request before the first
+    step leaves nothing; one while the final outputs are written lets them
+    finish; a second one raises :class:`KeyboardInterrupt` with the last
+    checkpoint in place). The directory's lock is held from opening to the end.
+    """
+    ctl = _Controller(None, every)
+
+    def body() -> tuple[object, dict]:
+        writer = open_writer()
+        ctl.writer = writer
+        try:
+            if ctl.signum is not None:  # asked to stop while setting up: leave nothing (a new run) or as it was
+                if not writer.resumed:
+                    writer.discard()
+                raise RunInterrupted(ctl.signum)
+            return _run_and_finish(sim, writer, ctl, progress, run_kw)
+        finally:
+            writer.close()
+
+    return _with_signals(ctl, body)  # type: ignore[return-value]
+
+
+def _run_and_finish(sim, writer: RunDirectory, ctl: _Controller, progress: bool, run_kw: dict) -> tuple[object, dict]:
+    from ..simulation import SimulationError
 
     def first_frame_then_checkpoint(s, plan):
         if not getattr(ctl, "started", False):
@@ -374,8 +507,7 @@ def _execute(sim, writer: RunDirectory, every: float, progress: bool, **run_kw) 
         ctl(s, plan)
 
     try:
-        _with_signals(ctl, lambda: sim.run(writer=writer, progress=progress, between_steps=first_frame_then_checkpoint,
-                                           **run_kw))
+        sim.run(writer=writer, progress=progress, between_steps=first_frame_then_checkpoint, **run_kw)
     except RunInterrupted as e:
         writer.checkpoint(sim)
         summary = writer.finish(sim, status="interrupted", error=str(e))
@@ -391,6 +523,7 @@ def _execute(sim, writer: RunDirectory, every: float, progress: bool, **run_kw) 
         if not writer.times:
             writer.discard()
         raise
+    writer.checkpoint(sim)  # the end state: a kill while the outputs are written resumes from here, no step repeated
     return sim, writer.finish(sim)
 
 
@@ -428,47 +561,92 @@ def run_scene(scene, run_dir: str | os.PathLike, *, overwrite: bool = False, pro
 
     sc = scene if isinstance(scene, Scene) else load_scene(scene)
     out = sc.data["output"]
+    from ..meshing import MAX_ELEMENTS, element_limit
+
     check_target(run_dir, overwrite)  # refuse early, change nothing yet
-    sim = build_simulation(sc, **overrides)
+    with element_limit(None if force else MAX_ELEMENTS):
+        sim = build_simulation(sc, **overrides)
     check_step(sim, force)
+    check_fracture(sim, force)
     if before_run is not None:
         before_run(sim, sim.duration if duration is None else float(duration))
-    info = {"scene_text": sc.text, "scene_source": str(sc.path) if sc.path else sc.name, "base": sc.data["base"],
+    base = sc.data["base"]
+    info = {"scene_text": sc.text, "scene_source": str(sc.path) if sc.path else sc.name,
+            "base": os.path.abspath(base) if base else base,  # a resume from another folder finds the same mesh
             "overrides": {k: v for k, v in overrides.items() if isinstance(v, (int, float, str, bool))},
             "duration": duration, "frames": frames, "force": force}
-    writer = RunDirectory(run_dir, overwrite=overwrite, fields=out["fields"], vtu=out["vtu"],
-                          pictures=out["pictures"], info=info)
     every = checkpoint_every if checkpoint_every is not None else out.get("checkpoint_every", CHECKPOINT_EVERY)
-    return _execute(sim, writer, every, progress, duration=duration, frames=frames)
+    return _execute(sim, lambda: RunDirectory(run_dir, overwrite=overwrite, fields=out["fields"], vtu=out["vtu"],
+                                              pictures=out["pictures"], info=info),
+                    every, progress, duration=duration, frames=frames)
 
 
-def resume_run(run_dir: str | os.PathLike, *, progress: bool = False,
-               checkpoint_every: float | None = None) -> tuple[object, dict]:
+def resume_run(run_dir: str | os.PathLike, *, progress: bool = False, checkpoint_every: float | None = None,
+               backend: str | None = None) -> tuple[object, dict]:
     """Continue an interrupted or killed run from its last ``checkpoint.npz``.
 
     The scene, overrides and schedule come from the run directory (its
     marker and checkpoint); the result is identical, array for array and
-    line for line, to the uninterrupted run's.
+    line for line, to the uninterrupted run's. The directory is locked for
+    the whole resume, the checkpoint read once, and every file written before
+    it checked against the manifest (size and hash). ``backend``, when given,
+    must be the one the run was started with (a resumed leg on another
+    backend would not give the uninterrupted run's numbers).
+
+    Raises
+    ------
+    CommandError
+        No marker, no checkpoint (the message says why: finished, failed,
+        killed before its first checkpoint), a damaged checkpoint, a missing
+        or changed frame, another process writing the directory
+        (:class:`~ductile.errors.DirectoryLockedError`), another backend.
     """
-    from ..errors import CommandError
+    from ..checkpoint import load
     from ..scene import build_simulation, parse_scene
-    from ..state import load_state
 
     run_dir = Path(run_dir)
-    owner = Ownership.open(run_dir)
-    info = owner.info.get("run")
-    ck = run_dir / "checkpoint.npz"
-    if info is None or not ck.is_file() or "checkpoint.npz" not in owner.manifest:
-        raise CommandError(f"{run_dir}: no checkpoint to resume from (the run finished, or was started by "
-                           f"another version)")
-    base = Path(info["base"]) if info.get("base") else None
-    sc = parse_scene(info["scene_text"], info["scene_source"], base)
-    sim = build_simulation(sc, **info["overrides"])
-    sim.restore(ck)
-    if sim.plan is None:
-        raise CommandError(f"{ck}: not a checkpoint of a run (no schedule)")
-    out = sc.data["output"]
-    writer = RunDirectory(run_dir, fields=out["fields"], vtu=out["vtu"], pictures=out["pictures"], resume=True)
-    writer.load_checkpoint_arrays(load_state(ck).extra)
+    Ownership.check(run_dir, "resume it")  # a plain folder is refused before a lock file is made in it
+    lock = DirectoryLock(run_dir).acquire()
+    try:
+        owner = Ownership.open(run_dir, "resume it")
+        info = owner.info.get("run")
+        ck = run_dir / "checkpoint.npz"
+        if info is None or not ck.is_file() or "checkpoint.npz" not in owner.manifest:
+            raise _no_checkpoint(run_dir, info)
+        base = Path(info["base"]) if info.get("base") else None
+        sc = parse_scene(info["scene_text"], info["scene_source"], base)
+        sim = build_simulation(sc, **info["overrides"])
+        if backend is not None and backend != sim.backend:
+            raise CommandError(f"{run_dir}: the run was started with backend {sim.backend}; --resume continues it "
+                               f"as it was started, so --backend {backend} cannot be given (the numbers would "
+                               f"differ from the uninterrupted run's)")
+        st = load(ck)  # read once: the state and the frame list come from the same checkpoint
+        sim.restore(st)
+        if sim.plan is None:
+            raise CommandError(f"{ck}: not a checkpoint of a run (no schedule)")
+        out = sc.data["output"]
+        writer = RunDirectory(run_dir, fields=out["fields"], vtu=out["vtu"], pictures=out["pictures"], resume=True,
+                              lock=lock)
+        sim.wall_time = writer.load_checkpoint_arrays(st.extra)
+    except BaseException:
+        lock.release()
+        raise
     every = checkpoint_every if checkpoint_every is not None else out.get("checkpoint_every", CHECKPOINT_EVERY)
-    return _execute(sim, writer, every, progress, plan=sim.plan)
+    return _execute(sim, lambda: writer, every, progress, plan=sim.plan)
+
+
+def _no_checkpoint(run_dir: Path, info: dict | None) -> CommandError:
+    """Why a run directory cannot be resumed, from its marker and summary."""
+    if info is None:
+        return CommandError(f"{run_dir}: the marker records no run to continue (written by another version or "
+                            f"by a sweep): nothing to resume")
+    status = None
+    try:
+        status = json.loads((run_dir / "summary.json").read_text(encoding="utf-8")).get("status")
+    except (OSError, ValueError, AttributeError):
+        pass
+    if status in ("ok", "failed"):
+        return CommandError(f"{run_dir}: no checkpoint to resume from: the run {'finished' if status == 'ok' else 'failed'} "
+                            f"(summary.json status {status!r}); start a new one with -o or --overwrite")
+    return CommandError(f"{run_dir}: no checkpoint to resume from: the run never wrote one (killed or stopped before "
+                        f"its first step) or it was removed; start it again with --overwrite")
