@@ -186,6 +186,23 @@ ROWS = [
      "the step is set by the contact bound (penalty stiffness 1e+20"),
     ("fracture-zero-toughness", scene(material='preset = "demo_brittle"\ntoughness = 0.0',
                                       extra="[fracture]\nenabled = true\n"), "fracture with toughness 0"),
+    ("fracture-zero-fracture-stress", scene(material='preset = "demo_brittle"\nfracture_stress = 0.0',
+                                            extra='[fracture]\nenabled = true\ncriterion = "stress"\n'),
+     "fracture_stress is 0 (fracture with fracture_stress 0"),
+    # demo_brittle E = 5 MPa: toughness 1e-9 N over any node area below 1 m^2, or 1e-6 Pa, is a strain far below 1e-9
+    ("fracture-tiny-toughness", scene(material='preset = "demo_brittle"\ntoughness = 1e-9',
+                                      extra="[fracture]\nenabled = true\n"), "below 1e-09"),
+    ("fracture-tiny-fracture-stress", scene(material='preset = "demo_brittle"\nfracture_stress = 1e-6',
+                                            extra='[fracture]\nenabled = true\ncriterion = "stress"\n'),
+     "below 1e-09"),
+    # 1 m^3 at h = 1 mm: 8.5e9 regular tetrahedra of edge h, over MAX_ELEMENTS; refused before gmsh
+    ("mesh-h-far-too-small", scene(mesh="box = { size = [1.0, 1.0, 1.0], h = 0.001 }"),
+     "would have about 8.49e+09 tetrahedra"),
+    ("cli-bench-infinite-size", args("bench", "--sizes", "inf"), "whole number of elements"),
+    ("cli-bench-huge-size", args("bench", "--sizes", "1e30"), "whole number of elements"),
+    ("cli-bench-json-root", args("bench", "--sizes", "200", "--json", "/"), "is a folder"),
+    ("cli-bench-json-png", args("bench", "--sizes", "200", "--json", "{d}/out.png"), "would replace it"),
+    ("cli-run-resume-empty", args("run", "--resume", "", "-o", "{d}/out"), "--resume needs the run directory"),
     # ---- oracles ----------------------------------------------------------------------------
     ("oracle-missing-file", args("oracle", "element", "{d}/none.json"), "no such input file"),
     ("oracle-directory", args("oracle", "element", "{d}"), "cannot read"),
