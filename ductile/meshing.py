@@ -12,6 +12,7 @@ once and committed under ``meshes/``.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import math
 import os
 from pathlib import Path
@@ -34,18 +35,25 @@ _COUNT_FACTOR = 1.0
 #: about 1.5 GB of gmsh memory while meshing and, at the ~1000 steps/s of a thousand-element mesh,
 #: days of stepping; the largest built-in scene has about 20 000.
 MAX_ELEMENTS = 2_000_000
-_limit: list[float | None] = [MAX_ELEMENTS]
+#: The limit in force (per thread and task: concurrent sweep cases do not see each other's).
+_limit: contextvars.ContextVar[float | None] = contextvars.ContextVar("ductile_element_limit", default=None)
+_UNSET = -1.0
 
 
 @contextlib.contextmanager
 def element_limit(limit: float | None) -> Iterator[None]:
     """Within the block, refuse meshes estimated above ``limit`` tetrahedra (None: no limit; ``--force``)."""
-    old = _limit[0]
-    _limit[0] = limit
+    token = _limit.set(_UNSET if limit is None else limit)
     try:
         yield
     finally:
-        _limit[0] = old
+        _limit.reset(token)
+
+
+def _current_limit() -> float | None:
+    """The limit in force: :func:`element_limit`'s, else :data:`MAX_ELEMENTS`."""
+    v = _limit.get()
+    return MAX_ELEMENTS if v is None else None if v == _UNSET else v
 
 
 def estimate_elements(volume: float, h: float) -> float:
@@ -60,7 +68,7 @@ def estimate_elements(volume: float, h: float) -> float:
 
 def _check_estimate(volume: float, h: float | None, what: str) -> None:
     """Refuse, before gmsh meshes, a body whose element estimate is above the limit."""
-    limit = _limit[0]
+    limit = _current_limit()
     if h is None or limit is None:
         return
     n = estimate_elements(volume, h)

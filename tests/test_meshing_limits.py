@@ -45,7 +45,7 @@ def test_element_limit_none_lets_it_mesh():
             meshing.box((0.3, 0.2, 0.1), 0.05)
         with meshing.element_limit(None):
             assert meshing.box((0.3, 0.2, 0.1), 0.05).n_elements > 50
-    assert meshing._limit[0] == meshing.MAX_ELEMENTS
+    assert meshing._current_limit() == meshing.MAX_ELEMENTS
 
 
 def test_run_force_lifts_the_limit(tmp_path, monkeypatch):
