@@ -280,12 +280,25 @@ def test_resume_of_a_finished_run_says_it_finished(good_run):
     refused(run("--resume", good_run, "--quiet"), "the run finished", "status 'ok'")
 
 
-def test_resume_of_a_run_that_never_wrote_a_checkpoint_does_not_say_it_finished(good_run, tmp_path):
+def test_resume_of_a_run_killed_before_its_first_checkpoint_starts_it_again(good_run, tmp_path):
+    """No step to keep: --resume runs it from the start, as the marker records it, to the same frames."""
     d = tmp_path / "run"
     shutil.copytree(good_run, d)
-    (d / "summary.json").unlink()  # as a run killed before its first step leaves it
+    for f in ("summary.json", "state.npz", "run.pvd", "energy.csv", "frames/frame_0001.vtu", "frames/frame_0002.vtu"):
+        (d / f).unlink()  # as a run killed right after its first frame leaves it (no checkpoint yet)
     r = run("--resume", d, "--quiet")
-    refused(r, "never wrote one")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((d / "summary.json").read_text())["status"] == "ok"
+    for f in ("frames/frame_0000.vtu", "frames/frame_0002.vtu", "energy.csv"):
+        assert (d / f).read_bytes() == (good_run / f).read_bytes(), f
+
+
+def test_resume_without_a_checkpoint_after_an_interruption_does_not_say_it_finished(tmp_path):
+    out = tmp_path / "run"
+    interrupted_run(tmp_path, out, duration=0.004, frames=4)
+    (out / "checkpoint.npz").unlink()
+    r = run("--resume", out, "--quiet")
+    refused(r, "never wrote one, or it was removed", "'interrupted'")
     assert "finished" not in r.stderr
 
 

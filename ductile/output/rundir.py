@@ -611,7 +611,11 @@ def resume_run(run_dir: str | os.PathLike, *, progress: bool = False, checkpoint
         owner = Ownership.open(run_dir, "resume it")
         info = owner.info.get("run")
         ck = run_dir / "checkpoint.npz"
-        if info is None or not ck.is_file() or "checkpoint.npz" not in owner.manifest:
+        has_checkpoint = ck.is_file() and "checkpoint.npz" in owner.manifest
+        if info is not None and not has_checkpoint and not (run_dir / "summary.json").exists():
+            lock.release()  # killed before its first checkpoint: no step to keep, so start it again
+            return _restart(run_dir, info, progress, checkpoint_every, backend)
+        if info is None or not has_checkpoint:
             raise _no_checkpoint(run_dir, info)
         base = Path(info["base"]) if info.get("base") else None
         sc = parse_scene(info["scene_text"], info["scene_source"], base)
@@ -635,6 +639,29 @@ def resume_run(run_dir: str | os.PathLike, *, progress: bool = False, checkpoint
     return _execute(sim, lambda: writer, every, progress, plan=sim.plan)
 
 
+def _restart(run_dir: Path, info: dict, progress: bool, checkpoint_every: float | None,
+             backend: str | None) -> tuple[object, dict]:
+    """Run again from the start, as the marker records it, a run killed before its first checkpoint.
+
+    Its files (frame 0, the first picture) are replaced as by ``--overwrite``: only those
+    the run wrote and that are unchanged.
+    """
+    from ..scene import parse_scene
+
+    base = Path(info["base"]) if info.get("base") else None
+    sc = parse_scene(info["scene_text"], info["scene_source"], base)
+    from ..backends import default_backend
+
+    over = dict(info["overrides"])
+    started = over.get("backend") or sc.data.get("physics", {}).get("backend") or default_backend()
+    if backend is not None and backend != started:
+        raise CommandError(f"{run_dir}: the run was started with backend {started}; --resume continues it "
+                           f"as it was started, so --backend {backend} cannot be given")
+    return run_scene(sc, run_dir, overwrite=True, progress=progress, duration=info.get("duration"),
+                     frames=info.get("frames"), force=bool(info.get("force")), checkpoint_every=checkpoint_every,
+                     **over)
+
+
 def _no_checkpoint(run_dir: Path, info: dict | None) -> CommandError:
     """Why a run directory cannot be resumed, from its marker and summary."""
     if info is None:
@@ -648,5 +675,5 @@ def _no_checkpoint(run_dir: Path, info: dict | None) -> CommandError:
     if status in ("ok", "failed"):
         return CommandError(f"{run_dir}: no checkpoint to resume from: the run {'finished' if status == 'ok' else 'failed'} "
                             f"(summary.json status {status!r}); start a new one with -o or --overwrite")
-    return CommandError(f"{run_dir}: no checkpoint to resume from: the run never wrote one (killed or stopped before "
-                        f"its first step) or it was removed; start it again with --overwrite")
+    return CommandError(f"{run_dir}: no checkpoint to resume from: the run never wrote one, or it was removed, and "
+                        f"its summary.json says status {status!r}; start it again with --overwrite")
