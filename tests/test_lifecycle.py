@@ -171,6 +171,9 @@ def test_ctrl_c_at_any_moment_of_the_start_is_one_line_and_leaves_nothing_or_a_r
     if p.returncode == 0:  # the run was already done
         return
     assert p.returncode in (130, -2), (p.returncode, err)  # -2: before Python installed its handler
-    if out.exists():
+    if out.exists():  # interrupted with its checkpoint, or complete (the signal came after the last write)
         s = json.loads((out / "summary.json").read_text())
-        assert s["status"] == "interrupted" and s["steps"] > 0 and (out / "checkpoint.npz").is_file()
+        if s["status"] == "ok":
+            assert not (out / "checkpoint.npz").exists()
+        else:
+            assert s["status"] == "interrupted" and s["steps"] > 0 and (out / "checkpoint.npz").is_file()
