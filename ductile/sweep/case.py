@@ -265,8 +265,8 @@ def plan_case(case: Case, max_steps: int) -> dict:
     (the message of a refusal of ``ductile run``, else None) and
     ``error`` (a case that cannot even be built: the run records it).
     """
-    from ..errors import CommandError
-    from ..output.rundir import check_step
+    from ..errors import CommandError, InputError
+    from ..output.rundir import check_fracture, check_step
     from ..plan import plan_run
     from ..scene import build_simulation
 
@@ -276,6 +276,10 @@ def plan_case(case: Case, max_steps: int) -> dict:
             warnings.simplefilter("ignore")
             sim = build_simulation(case.scene())
             check_step(sim, force=True)  # the sweep runs its steps forced (see run_case)
+            try:  # a threshold that would crack node after node and never end: refused as by ductile run
+                check_fracture(sim)
+            except InputError as e:
+                raise CommandError(str(e)) from None
             out.update(plan_run(sim, sim.duration, max_steps, quiet=True))
     except CommandError as e:
         out["refused"] = str(e)
