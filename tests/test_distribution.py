@@ -61,18 +61,19 @@ def test_no_doc_or_hint_installs_the_bare_name():
 def test_the_distribution_name_and_the_hints_that_use_it():
     assert PYPROJECT["project"]["name"] == "ductile-fracture"
     assert PYPROJECT["project"]["scripts"] == {"ductile": "ductile.cli:main"}  # the command keeps its name
-    for f in ("README.md", "docs/sweeps.md", "ductile/cli/sweep.py", "ductile/backends.py"):
+    for f in ("README.md", "docs/sweeps.md", "ductile/cli/sweep.py", "ductile/backends/__init__.py"):
         assert "ductile-fracture[" in (ROOT / f).read_text(), f
 
 
 def test_the_numba_hint_names_the_distribution(monkeypatch):
     from ductile.backends import check_backend
+    from ductile.backends import registry
     from ductile.errors import InputError
 
-    import ductile
-
-    monkeypatch.setitem(sys.modules, "ductile.fast", None)  # as without numba: importing it fails
-    monkeypatch.delattr(ductile, "fast", raising=False)
+    # as without numba: the numba backend never registered and importing its module fails
+    monkeypatch.delitem(registry._REGISTRY, "numba", raising=False)
+    monkeypatch.setitem(sys.modules, "ductile.backends.numba_driver", None)
+    monkeypatch.setitem(sys.modules, "ductile.backends.numba_backend", None)
     with pytest.raises(InputError, match=r'pip install "ductile-fracture\[fast\]"'):
         check_backend("numba")
 

@@ -54,7 +54,10 @@ def run(*args, cwd=None, env=None):
 
 def refused(r, *words):
     assert r.returncode == 2, (r.returncode, r.stderr)
-    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    # one line of refusal; the small test box (h = its thickness) adds its CoarseMeshWarning line
+    lines = [ln for ln in r.stderr.strip().splitlines() if "CoarseMeshWarning" not in ln
+             and "gives 1 element size across" not in ln]
+    assert "Traceback" not in r.stderr and len(lines) == 1, r.stderr
     for w in words:
         assert w in r.stderr, r.stderr
 

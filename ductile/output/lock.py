@@ -54,8 +54,13 @@ class DirectoryLock:
 
     Examples
     --------
-    >>> with DirectoryLock("runs/bar_break"):  # doctest: +SKIP
-    ...     ...  # write the run directory
+    >>> import tempfile
+    >>> from ductile.output.lock import DirectoryLock
+    >>> with DirectoryLock(tempfile.mkdtemp()) as lock:
+    ...     lock.held  # write the directory here
+    True
+    >>> lock.held
+    False
     """
 
     def __init__(self, directory: os.PathLike | str, what: str = "run") -> None:
