@@ -71,8 +71,8 @@ def estimate_elements(volume: float, h: float) -> float:
 def _check_estimate(volume: float, h: float | None, what: str) -> None:
     """Refuse, before gmsh meshes, a body whose element estimate is above the limit."""
     limit = _current_limit()
-    if h is None or limit is None:
-        return
+    if limit is None or not (isinstance(h, numbers.Real) and 0 < h < math.inf):
+        return  # no limit, or an h the gmsh session refuses with its own message
     n = estimate_elements(volume, h)
     if n > limit:
         raise MeshError(f"{what} at h = {h:.3g} m would have about {n:.3g} tetrahedra (volume {volume:.3g} m^3), "

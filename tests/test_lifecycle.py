@@ -24,7 +24,7 @@ SCENE = """
 [scene]
 name = "life"
 [mesh]
-box = { size = [1.0, 0.2, 0.1], h = 0.1 }
+box = { size = [1.0, 0.2, 0.2], h = 0.1 }
 [material]
 preset = "demo_brittle"
 [time]

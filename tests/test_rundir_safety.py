@@ -25,7 +25,7 @@ SCENE = """
 [scene]
 name = "safe"
 [mesh]
-box = {{ size = [1.0, 0.2, 0.1], h = 0.1 }}
+box = {{ size = [1.0, 0.2, 0.2], h = 0.1 }}
 [material]
 preset = "demo_brittle"
 [time]
@@ -320,7 +320,7 @@ def test_resume_from_another_working_folder_uses_the_scenes_own_mesh(tmp_path):
     src.mkdir()
     meshing.box((1.0, 0.2, 0.1), 0.1, output=src / "bar.msh")
     text = scene(src, duration=0.004, frames=4).read_text().replace(
-        "box = { size = [1.0, 0.2, 0.1], h = 0.1 }", 'file = "bar.msh"')
+        "box = { size = [1.0, 0.2, 0.2], h = 0.1 }", 'file = "bar.msh"')
     (src / "s.toml").write_text(text)
     out = tmp_path / "run"
     p = subprocess.Popen(RUN + ["s.toml", "-o", str(out), "--quiet"], cwd=src, stdout=subprocess.PIPE,

@@ -169,7 +169,11 @@ def test_resume_runs_only_missing_cases(tmp_path, reference):
         (cases / c / "summary.json").unlink()
     s = json.loads((cases / "0002" / "summary.json").read_text())
     s["sweep"]["scene_hash"] = "0" * 64
-    (cases / "0002" / "summary.json").write_text(json.dumps(s))
+    # written as the case's run writes its files (a summary of another scene): a file edited by hand
+    # is not the run's any more, and the run directory's rules keep it from being cleared
+    from ductile.output.ownership import Ownership
+
+    Ownership.open(cases / "0002").put("summary.json", lambda p: p.write_text(json.dumps(s)))
     (out / "results.jsonl").unlink()
     before = {c.name: (c / "summary.json").stat().st_mtime_ns for c in cases.iterdir() if (c / "summary.json").exists()}
     time.sleep(0.01)

@@ -156,10 +156,13 @@ def test_sweep_name_is_not_a_path(tmp_path, name):
 
 # ---- H1: every case planned and refused like `ductile run`, before any runs -------------------
 def test_sweep_refuses_cases_run_would_refuse_before_any_runs(tmp_path):
-    """A step of 1e-30 s and toughness 0 each run forever; the sweep refuses them first (on Dask)."""
+    """A step of 1e-30 s and a toughness of 1e-9 N each run forever; the sweep refuses them first (on Dask).
+
+    (A toughness of 0 is refused earlier still, where the sweep file is read: see the next test.)
+    """
     text = TINY.replace('[grid]\n"time.duration" = [2e-4, 4e-4]', '''[zip]
 "time.dt" = ["auto", 1e-30, "auto"]
-"material.toughness" = [50.0, 50.0, 0.0]
+"material.toughness" = [50.0, 50.0, 1e-9]
 "fracture.enabled" = [false, false, true]''')
     p = _write(tmp_path, text)
     r = _cli("sweep", str(p), "-o", str(tmp_path / "out"), "--workers", "1", "--quiet", cwd=tmp_path)
@@ -170,6 +173,16 @@ def test_sweep_refuses_cases_run_would_refuse_before_any_runs(tmp_path):
     assert "1 more cases refused (0002)" in line and line.endswith("no case ran")
     assert not (tmp_path / "out").exists()  # nothing was created: the retry is not blocked
 
+
+def test_sweep_refuses_a_zero_toughness_where_the_file_is_read(tmp_path):
+    text = TINY.replace('[grid]\n"time.duration" = [2e-4, 4e-4]', '''[zip]
+"material.toughness" = [50.0, 0.0]
+"fracture.enabled" = [true, true]''')
+    r = _cli("sweep", str(_write(tmp_path, text)), "-o", str(tmp_path / "out"), "--quiet", cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    line = _one_line(r.stderr)
+    assert "tiny.toml:" in line and "toughness 0" in line and "give a positive toughness" in line
+    assert not (tmp_path / "out").exists()
 
 
 def test_sweep_max_steps_is_run_max_steps(tmp_path):
