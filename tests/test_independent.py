@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from ductile.oracle._json import to_json
+from ductile.oracle.cases import _element, _material, _rot
 from ductile.oracle.compare import compare_documents, default_tolerance
 from ductile.oracle.element import element_oracle
 from ductile.oracle.fracture import fracture_oracle
@@ -64,39 +65,9 @@ def test_a_direct_4x4_inverse_fails_the_far_sliver_but_not_the_well_shaped_files
 
 # ---- generated cases ------------------------------------------------------------------------
 
-REF = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
-
-
-def _rot(rng):
-    q = np.linalg.qr(rng.standard_normal((3, 3)))[0]
-    return q * np.sign(np.linalg.det(q))
-
-
-def _material(rng, plastic=True):
-    m = {"lambda": float(rng.uniform(1e3, 1e5)), "mu": float(rng.uniform(1e3, 1e5)),
-         "phi": float(rng.uniform(0, 50)), "psi": float(rng.uniform(0, 50))}
-    if plastic:
-        m.update(elastic_limit=0.02, plastic_limit=0.1)
-    return m
-
-
 def element_case(kind, rng):
-    """One generated element-oracle input of the given kind."""
-    m = 6
-    rest = REF + 0.15 * rng.standard_normal((m, 4, 3))
-    A = np.eye(3) + 0.2 * rng.standard_normal((m, 3, 3))
-    if kind == "large_rotation":
-        A = np.array([_rot(rng) @ a for a in A])
-    if kind == "degenerate":             # world shapes nearly flat, collapsed or inverted
-        A[:, :, 2] *= np.array([1e-9, 0.0, -1.0, 1e-6, 1e-3, -1e-9])[:, None]
-    if kind == "sliver_far":
-        rest = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, h]] for h in 10.0 ** -rng.uniform(2, 4, m)])
-        rest = np.einsum("ab,eib->eia", _rot(rng), rest) + rng.uniform(-1e3, 1e3, 3)
-    pos = np.einsum("eab,eib->eia", A, rest) + rng.standard_normal((m, 1, 3))
-    ep = 0.01 * rng.standard_normal((m, 3, 3))
-    els = [{"rest": rest[e].tolist(), "position": pos[e].tolist(), "velocity": rng.standard_normal((4, 3)).tolist(),
-            "plastic_strain": (0.5 * (ep[e] + ep[e].T)).tolist()} for e in range(m)]
-    return {"material": _material(rng), "elements": els}
+    """One generated element-oracle input of the given kind (the generator `ductile oracle conform` uses)."""
+    return _element(kind, rng)[0]
 
 
 def _rtol(kind):
