@@ -12,7 +12,8 @@ as extra arrays, everything else the next step depends on:
 * the end-of-step forces velocity Verlet reuses (``cached:*``);
 * the fracture model (``model:*``): the origin of every node, the edge-node
   and support maps of the crack-face test, the initial surface, the event
-  log, the fragment history and the detection fields. The topology is
+  log, the fragment history and the detection fields, and the cohesive
+  crack faces (``cohesive:*``: faces, twins, histories). The topology is
   rebuilt from the connectivity (it is a function of it).
 
 :func:`restore` puts all of it back into a simulation built from the same
@@ -101,6 +102,8 @@ def _sim_arrays(sim) -> dict[str, np.ndarray]:
         out["cached:total"], out["cached:external"], out["cached:contact"] = f.total, f.external, f.contact
         out["cached:per_obstacle"] = np.asarray(f.per_obstacle, dtype=float).reshape(len(f.per_obstacle), 3)
         out["cached:scalars"] = np.array([f.viscous_power, f.elastic_energy])
+        if f.cohesive is not None:  # its forces are in the total; the energies for the ledger row
+            out["cached:cohesive"] = np.array([f.cohesive.elastic, f.cohesive.contact, f.cohesive.dissipation])
     return out
 
 
@@ -123,6 +126,7 @@ def _model_arrays(model) -> dict[str, np.ndarray]:
         "model:events": _json(model.events),
         "model:last_separation": model.last_separation,
         "model:last_normals": model.last_normals,
+        **(model.cohesive.to_arrays() if model.cohesive is not None else {}),
     }
 
 
@@ -171,7 +175,10 @@ def _restore_model(sim, ex: dict) -> None:
     m.events = _unjson(ex["model:events"])
     m.last_separation = np.array(ex["model:last_separation"])
     m.last_normals = np.array(ex["model:last_normals"])
+    if m.cohesive is not None:
+        m.cohesive.load_arrays(ex, sim.state.rest)
     sim.model = m
+    sim.cohesive = m.cohesive
 
 
 def _restore_control(sim, ex: dict) -> None:
@@ -194,6 +201,11 @@ def _restore_control(sim, ex: dict) -> None:
         f = Forces(np.array(ex["cached:total"]), np.array(ex["cached:external"]), np.array(ex["cached:contact"]),
                     list(np.array(ex["cached:per_obstacle"])), None, sim.state.vol, sim.material, P)
         f._w = W
+        if "cached:cohesive" in ex:
+            from .fracture.cohesive import CohesiveForces
+
+            ce, cc, cd = ex["cached:cohesive"].tolist()
+            f.cohesive = CohesiveForces(np.zeros_like(f.total), ce, cc, cd)
         sim._cached = f
 
 

@@ -21,7 +21,7 @@ from .material import Material
 from .kernels import elastic as ke
 from .kernels import ops
 
-__all__ = ["ENERGY_TERMS", "ACCUMULATED", "EnergyLedger", "elastic_energy", "viscous_power",
+__all__ = ["ENERGY_TERMS", "ACCUMULATED", "COHESIVE_TERMS", "EnergyLedger", "elastic_energy", "viscous_power",
            "plastic_dissipation", "external_work", "contact_work", "constraint_work", "damping_dissipation"]
 
 #: Names of the energy terms, in output order [J].
@@ -30,6 +30,11 @@ ENERGY_TERMS = ("kinetic", "elastic", "viscous_dissipation", "plastic_dissipatio
 
 #: The terms summed over the steps (the others are evaluated from the state).
 ACCUMULATED = tuple(k for k in ENERGY_TERMS if k not in ("kinetic", "elastic", "balance"))
+
+#: The terms of the cohesive crack faces (``[fracture] cohesive = true``, docs/method.md §18.5), inserted
+#: before ``balance`` only when the model is on: the stored cohesive and contact energy (state terms),
+#: the dissipation of the history updates and the stored-energy change of the remesh transfers (summed).
+COHESIVE_TERMS = ("cohesive_elastic", "cohesive_contact", "cohesive_dissipation", "cohesive_remesh_change")
 
 
 def elastic_energy(elastic_strain: np.ndarray, vol: np.ndarray, material: Material) -> float:
@@ -103,16 +108,30 @@ class EnergyLedger:
         Kinetic plus elastic energy of the initial state [J].
     """
 
-    def __init__(self, E0: float = 0.0) -> None:
-        self.acc = {k: 0.0 for k in ACCUMULATED}
+    def __init__(self, E0: float = 0.0, cohesive: bool = False) -> None:
+        self.cohesive = bool(cohesive)
+        #: the terms of a row, in output order (:data:`ENERGY_TERMS`, with :data:`COHESIVE_TERMS` before
+        #: ``balance`` when the cohesive model is on)
+        self.terms = ENERGY_TERMS[:-1] + (COHESIVE_TERMS if cohesive else ()) + ENERGY_TERMS[-1:]
+        self.acc = {k: 0.0 for k in ACCUMULATED + (COHESIVE_TERMS[2:] if cohesive else ())}
         self.E0 = float(E0)
 
-    def row(self, step: int, t: float, kinetic: float, elastic: float) -> dict:
-        """One energy-history row: the state terms, the totals and the balance."""
+    def row(self, step: int, t: float, kinetic: float, elastic: float,
+            cohesive: tuple[float, float] = (0.0, 0.0)) -> dict:
+        """One energy-history row: the state terms, the totals and the balance.
+
+        ``cohesive`` is the stored cohesive and contact energy of the state (used only when the
+        ledger has the cohesive terms).
+        """
         row = {"step": step, "t": t, "kinetic": kinetic, "elastic": elastic, **self.acc}
         row["balance"] = (row["kinetic"] + row["elastic"] + row["viscous_dissipation"] + row["plastic_dissipation"]
                           + row["damping_dissipation"] - row["external_work"] - row["contact_work"]
                           - row["constraint_work"] - row["fracture_kinetic_change"] - self.E0)
+        if self.cohesive:
+            row["cohesive_elastic"], row["cohesive_contact"] = cohesive
+            row["balance"] += (cohesive[0] + cohesive[1] + row["cohesive_dissipation"]
+                               - row["cohesive_remesh_change"])
+            row = {k: row[k] for k in ("step", "t") + self.terms}
         return row
 
     def to_arrays(self) -> dict[str, Any]:

@@ -122,7 +122,8 @@ def element_step_bounds(x: np.ndarray, material: Material, *, B: np.ndarray | No
 
 
 def nodal_step_bounds(b: dict[str, np.ndarray], tets: np.ndarray, element_mass: np.ndarray,
-                      n_nodes: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                      n_nodes: int | None = None,
+                      extra_omega2: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Node-by-node refinement of the element bound (lumped masses shared by elements).
 
     With ``A_e <= a_e I`` on the element's 12 degrees of freedom,
@@ -130,6 +131,8 @@ def nodal_step_bounds(b: dict[str, np.ndarray], tets: np.ndarray, element_mass: 
     so ``lambda_max(M^-1 A) <= max_i sum_{e at i} a_e / m_i``: each element's
     ``omega_e^2`` and ``c_e`` averaged over the elements at a node with weights
     ``m_e / m_i`` (``m_e = rho V_e / 4``), never more than their maximum.
+    ``extra_omega2`` (per node, the same kind of bound for other stiffness, e.g. the cohesive
+    penalty springs) is added to the averaged ``omega_i^2``.
 
     Returns
     -------
@@ -144,6 +147,8 @@ def nodal_step_bounds(b: dict[str, np.ndarray], tets: np.ndarray, element_mass: 
     m = el.scatter(w, tets, n)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         om2 = el.scatter(w * b["omega2"][:, None], tets, n) / m
+        if extra_omega2 is not None:
+            om2 = om2 + extra_omega2
         c = el.scatter(w * b["c"][:, None], tets, n) / m
         dt = 4.0 / (c + np.sqrt(c * c + 4.0 * om2))
     dt[m == 0] = math.inf
@@ -154,7 +159,8 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
                      tets: np.ndarray | None = None, vol: np.ndarray | None = None,
                      plastic_strain: np.ndarray | None = None, viscosity: bool = True,
                      contact_dt: float = math.inf, safety: float = DEFAULT_SAFETY,
-                     terms: dict[str, np.ndarray] | None = None) -> tuple[float, dict]:
+                     terms: dict[str, np.ndarray] | None = None,
+                     node_omega2: np.ndarray | None = None) -> tuple[float, dict]:
     """The explicit stable step and the bounds it came from.
 
     Parameters
@@ -187,6 +193,10 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
         (:func:`ductile.backends.numba_driver.element_step_bounds`); then ``x`` may be None
         (it is read only for the volumes, when neither ``vol`` nor ``B`` is
         given).
+    node_omega2 : (n,) array, optional
+        A further bound on ``omega^2`` per node [1/s^2] from springs between nodes (the cohesive
+        crack faces' penalty, docs/method.md §18.6), added to the elements' before the node-by-node
+        bound (used only with ``tets``).
 
     Returns
     -------
@@ -242,7 +252,7 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
             if x is None:
                 raise ValueError("stable_time_step with terms needs vol or B")
             vol = np.abs(el.signed_volumes(x))
-        dt_n, _, _ = nodal_step_bounds(b, tets, material.density * np.asarray(vol) / 4.0)
+        dt_n, _, _ = nodal_step_bounds(b, tets, material.density * np.asarray(vol) / 4.0, extra_omega2=node_omega2)
         node = int(np.argmin(dt_n))
         bound = float(dt_n[node])
         at = np.flatnonzero((np.asarray(tets) == node).any(axis=1))
@@ -326,6 +336,8 @@ class Forces:
     vol: np.ndarray
     material: Material
     viscous_power: float
+    #: the cohesive crack faces' evaluation (:class:`ductile.fracture.cohesive.CohesiveForces`), None without them
+    cohesive: Any = None
     _w: float | None = None
 
     @property

@@ -3,7 +3,8 @@
 Units are SI throughout: Lame constants ``lam``, ``mu`` in Pa, damping
 ``phi``, ``psi`` in Pa s, ``density`` in kg/m^3, ``toughness`` in N (the
 separation tensor has units of force, docs/method.md §6.1), ``fracture_stress``
-in Pa (the threshold of the stress criterion, docs/method.md §16), and the plastic
+in Pa (the threshold of the stress criterion, docs/method.md §16), ``fracture_energy``
+in J/m^2 (the cohesive crack faces, docs/method.md §18), and the plastic
 limits ``elastic_limit`` (gamma1) and ``plastic_limit`` (gamma2) are
 dimensionless bounds on the Frobenius norm of the *doubled* strain of the
 papers' convention (docs/method.md §8.5).
@@ -27,9 +28,12 @@ __all__ = [
 ]
 
 _FIELDS = ("lam", "mu", "phi", "psi", "density", "toughness", "elastic_limit", "plastic_limit",
-           "fracture_stress")
-#: Fields for which ``math.inf`` (JSON ``null``) is allowed: "never fractures".
-_INF_OK = ("toughness", "fracture_stress")
+           "fracture_stress", "fracture_energy")
+#: Fields for which ``math.inf`` (JSON ``null``) is allowed: "never fractures" (for the fracture
+#: energy: not given, the cohesive model refuses it).
+_INF_OK = ("toughness", "fracture_stress", "fracture_energy")
+#: Fields left out of the JSON when infinite (absent = infinite): added after the first golden files.
+_ABSENT_WHEN_INF = ("fracture_stress", "fracture_energy")
 # JSON / scene spelling of each field ("lambda" is a Python keyword).
 _JSON_NAMES = {"lam": "lambda"}
 
@@ -103,6 +107,11 @@ class Material:
         at which a node in a homogeneous uniaxial state fails [Pa];
         ``math.inf`` (JSON ``null``) means no fracture. Unused by the force
         criterion.
+    fracture_energy : float
+        ``G_c`` of the cohesive crack faces (``[fracture] cohesive = true``,
+        docs/method.md §18) [J/m^2]: the energy the law dissipates per unit
+        crack area; ``math.inf`` (absent) means not given. Unused without
+        the cohesive model.
     name : str
         Label for output.
     sources : dict
@@ -123,6 +132,7 @@ class Material:
     elastic_limit: float = 0.0
     plastic_limit: float = 0.0
     fracture_stress: float = math.inf
+    fracture_energy: float = math.inf
     name: str = "custom"
     sources: Mapping[str, str] = field(default_factory=dict, compare=False)
 
@@ -181,12 +191,12 @@ class Material:
         """JSON-ready dict with the oracle's field names (``lambda``, ...).
 
         Infinite toughness is written as ``None`` (JSON ``null``); an
-        infinite ``fracture_stress`` is left out (absent means infinite).
+        infinite ``fracture_stress`` or ``fracture_energy`` is left out (absent means infinite).
         """
         out: dict[str, Any] = {}
         for f in _FIELDS:
             v = getattr(self, f)
-            if f == "fracture_stress" and math.isinf(v):
+            if f in _ABSENT_WHEN_INF and math.isinf(v):
                 continue  # absent = infinite: the force criterion's JSON stays as it was
             out[_JSON_NAMES.get(f, f)] = None if math.isinf(v) else v
         out["name"] = self.name

@@ -406,10 +406,30 @@ class FractureParams(_Params):
                                     'uncracked material (docs/method.md §16.4); 0 = the local criterion, unchanged',
                                     unit="m", lo=0.0)
 
+    # a fracture energy: the crack faces carry a traction-separation law instead of separating freely
+    cohesive: bool = param(False, 'criterion `"stress"` only: every new pair of crack faces carries the cohesive law '
+                           '(peak traction `fracture_stress`, dissipated energy the material\'s `fracture_energy`, '
+                           'penalty contact in compression; docs/method.md §18); off = the papers\' free faces',
+                           kind="bool")
+    # Ortiz & Pandolfi 1999 write the effective opening with a shear weight beta; 1 weighs both modes alike
+    cohesive_shear_factor: float = param(1.0, "`beta` of the effective opening sqrt(beta^2 |d_s|^2 + <d_n>^2): shear "
+                                         "strength `beta fracture_stress`, the same energy in every mode "
+                                         "(docs/method.md §18.2)", lo=0.0, lo_open=True)
+    # the rising branch and the contact share one stiffness alpha E / l: the cohesive compliance is that of
+    # about 1/alpha element layers and vanishes under refinement; the springs lower the stable step
+    # (docs/fracture.md has the measured trade: 2 keeps most of the step)
+    cohesive_penalty: float = param(2.0, "`alpha`: stiffness of the rising branch and of the contact in "
+                                    "compression, `alpha E / l` (`l` the local initial element size); the law "
+                                    "reaches `fracture_stress` at the opening `fracture_stress l / (alpha E)` "
+                                    "(docs/method.md §18.2, §18.6)", lo=0.0, lo_open=True)
+
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.averaging_radius > 0 and self.criterion != "stress":
             raise ParamError(self.OWNER, "averaging_radius", f"needs criterion = 'stress' (got {self.criterion!r})")
+        if self.cohesive and self.criterion != "stress":
+            raise ParamError(self.OWNER, "cohesive", f"needs criterion = 'stress' (got {self.criterion!r}): the law "
+                             f"starts at the fracture stress the criterion fails at")
 
 
 @dataclass(frozen=True)

@@ -215,7 +215,7 @@ _MESH = {
 }
 _MATERIAL = {"preset": _str, "name": _str, "lambda": _nonneg, "mu": _pos, "young": _pos, "poisson": _num,
              "phi": _nonneg, "psi": _nonneg, "density": _pos, "toughness": _toughness,
-             "fracture_stress": _toughness,
+             "fracture_stress": _toughness, "fracture_energy": _toughness,
              "elastic_limit": _nonneg, "plastic_limit": _nonneg}
 
 _PHYSICS = _generated(PhysicsParams)

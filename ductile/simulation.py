@@ -167,7 +167,7 @@ class Simulation:
         for key, reason in switches.switches_that_do_nothing(material, criterion):  # the scene refuses these
             self.warnings.append(f"physics switch '{key}' {reason}")
             warnings.warn(self.warnings[-1], stacklevel=2)
-        self.ledger = EnergyLedger()
+        self.ledger = EnergyLedger(cohesive=bool((self.fracture_params or {}).get("cohesive", False)))
         self._cached: _Forces | None = None
         self._work: tuple[dict, dict] = ({}, {})
         self._mesh_key: tuple[int, int] | None = None
@@ -179,6 +179,8 @@ class Simulation:
                 raise ValueError("fracture is not available in this build (ductile.fracture.model is missing)") from None
             params = {k: v for k, v in self.fracture_params.items() if k != "enabled"}
             self.model = _fracture.FractureModel(self.state, material, params)
+        #: the cohesive crack faces (docs/method.md §18), None unless ``[fracture] cohesive = true``
+        self.cohesive = self.model.cohesive if self.model is not None else None
         self.wall_time = 0.0  # [s] in run(), over every leg of a resumed run (up to its last checkpoint)
         self._leg_start: float | None = None
         self.plan: RunPlan | None = None
@@ -187,7 +189,7 @@ class Simulation:
         self.h = self.dt
         f = self._forces_no_side_effects()
         self._check(f.es, self.state.t)  # type: ignore[arg-type]
-        self.ledger.E0 = self.state.kinetic_energy() + f.elastic_energy
+        self.ledger.E0 = self.state.kinetic_energy() + f.elastic_energy + _stored(f)
 
     # ---- derived, mesh-dependent data -------------------------------------------
     def _refresh(self, reason: str = "start") -> None:
@@ -236,8 +238,12 @@ class Simulation:
         s = self.state
         eps_p = s.plastic_strain if self.plasticity else None
         terms = self._backend.step_terms(s.x, s.tets, s.B, self.material, eps_p, viscosity=self.viscosity)
+        springs = None
+        if self.cohesive is not None and self.cohesive.n_points:  # the penalty springs' 2 K_i / m_i, §18.6
+            springs = 2.0 * self.cohesive.node_stiffness(s.n_nodes) / s.mass
         bound, info = stable_time_step(None, self.material, B=s.B, tets=s.tets, vol=s.vol, plastic_strain=eps_p,
-                                       viscosity=self.viscosity, contact_dt=cdt, safety=self.safety, terms=terms)
+                                       viscosity=self.viscosity, contact_dt=cdt, safety=self.safety, terms=terms,
+                                       node_omega2=springs)
         self.bounds = info
         self.stable_dt = bound
         if self.user_dt is not None:
@@ -367,6 +373,12 @@ class Simulation:
                 self._call("fracture", {"step": s.step, "t": t, "events": events})
                 es = self._evaluate_checked(t)  # forces on the split mesh (eps_p already updated)
         fint = self._scatter(es.forces)
+        coh = None
+        if self.cohesive is not None:
+            coh = self.cohesive.evaluate(s.x, update=True)
+            fint = fint + coh.forces
+            self._acc["cohesive_dissipation"] += coh.dissipation
+            self._acc["cohesive_remesh_change"] = self.cohesive.transfer_change
         fext = np.zeros_like(fint)
         for ld in self.loads:
             fext += ld.force(s, t)
@@ -381,7 +393,7 @@ class Simulation:
             n = int(np.flatnonzero(~np.isfinite(total).all(axis=1))[0])
             raise SimulationError(f"non-finite force on node {n} at step {s.step} (t = {t:.6g} s)", None, s.step, t)
         P = self._viscous_power(es, t)
-        return _Forces(total, fext, fc, per, es, s.vol, self.material, P)
+        return _Forces(total, fext, fc, per, es, s.vol, self.material, P, coh)
 
     def _viscous_power(self, es: ElementState, t: float) -> float:
         """The step's viscous power for the ledger; one beyond float64 (squared strain rates overflow
@@ -433,7 +445,8 @@ class Simulation:
         return self.ledger.E0
 
     def _record(self, f: _Forces) -> dict:
-        return self.ledger.row(self.state.step, self.state.t, self.state.kinetic_energy(), f.elastic_energy)
+        coh = (f.cohesive.elastic, f.cohesive.contact) if f.cohesive is not None else (0.0, 0.0)
+        return self.ledger.row(self.state.step, self.state.t, self.state.kinetic_energy(), f.elastic_energy, coh)
 
     def energy(self) -> dict:
         """Energy terms at the current state [J] (see :data:`ENERGY_TERMS`)."""
@@ -441,7 +454,8 @@ class Simulation:
 
     def _forces_no_side_effects(self) -> _Forces:
         es = self.evaluate(plastic_update=False, split=False)
-        return _Forces(None, None, None, [], es, self.state.vol, self.material, 0.0)
+        coh = self.cohesive.evaluate(self.state.x) if self.cohesive is not None else None
+        return _Forces(None, None, None, [], es, self.state.vol, self.material, 0.0, coh)
 
     def step(self, n: int = 1, dt: float | None = None, record_every: int = 0) -> None:
         """Advance ``n`` steps (of ``dt``, default the current step)."""
@@ -603,7 +617,7 @@ class Simulation:
 
     def energy_arrays(self) -> dict[str, np.ndarray]:
         """The energy history as arrays (``t``, ``step`` and every term)."""
-        keys = ("t", "step") + ENERGY_TERMS
+        keys = ("t", "step") + self.ledger.terms
         return {k: np.array([r[k] for r in self.history]) for k in keys}
 
     def parameters(self) -> dict:
@@ -618,6 +632,11 @@ class Simulation:
             "obstacles": [ob.describe(self.state.t) for ob in self.obstacles],
             "mesh": {"nodes": self.state.n_nodes, "elements": self.state.n_elements},
         }
+
+
+def _stored(f: _Forces) -> float:
+    """The stored cohesive and contact energy of an evaluation [J] (0 without cohesive faces)."""
+    return 0.0 if f.cohesive is None else f.cohesive.elastic + f.cohesive.contact
 
 
 def _refuse_conflicts(conditions: Sequence[Condition], state: State) -> None:

@@ -40,10 +40,11 @@ import numpy as np
 
 from .. import element as el
 from ..material import Material
-from ..mesh import boundary_faces
+from ..mesh import LOCAL_FACES, boundary_faces, face_adjacency
 from ..physics import ElementState, check_finite
 from ..params import FractureParams
 from .averaging import averaged_stress, averaging_operator, update_rows
+from .cohesive import CohesiveInterface, law_from
 from .remesh import Event, split_node
 from ..state import State
 from .fragments import fragments, separate_fragments
@@ -175,6 +176,8 @@ class FractureModel:
         self.fragment_history: list[tuple[float, int]] = []
         self.initial_elements = int(state.n_elements)
         self.initial_min_volume = float(np.min(state.vol))
+        #: the cohesive crack faces (``cohesive = true``, docs/method.md §18), None otherwise
+        self.cohesive: CohesiveInterface | None = CohesiveInterface(law_from(material, p)) if p.cohesive else None
 
     def _log(self, ev: dict[str, Any]) -> None:
         self.events.append(ev)
@@ -352,7 +355,15 @@ class FractureModel:
             self._pad_fields(state)
         if self.averaging_radius > 0:
             self._update_averaging(state, mesh_key, touched)
+        if self.cohesive is not None and n_events:
+            self.rebuild_cohesive(state)
         return out
+
+    def rebuild_cohesive(self, state: State) -> None:
+        """Put the cohesive points on the current crack faces, carrying their history (docs/method.md §18.3)."""
+        assert self.cohesive is not None
+        tri, owner = self.crack_face_table(state)
+        self.cohesive.rebuild(state.rest, state.x, tri, state.element_field(SIZE_FIELD)[owner])
 
     def _cap_entry(self, cap: str, step: int, t: float, waiting: list[int], touched: set[int]) -> dict[str, Any]:
         """Log that a budget binds; ``waiting`` failing nodes are not processed this step."""
@@ -393,14 +404,19 @@ class FractureModel:
         differently (a later event bisected an edge on one side of an old crack only), which the
         twin test (a boundary face whose three nodes' origins match another boundary face) cannot see.
         """
+        return self.crack_face_table(state)[0]
+
+    def crack_face_table(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """The crack faces of :meth:`crack_faces` (outward oriented) and the element each belongs to."""
         o = np.asarray(self.origin, dtype=np.int64)
         table = np.full((max(int(o.max()) + 1, self._n_initial), 4), -1, dtype=np.int64)
         table[:self._n_initial, 0] = np.arange(self._n_initial)
         for k, sup in self._support.items():
             table[k, :len(sup)] = sup
-        tri = boundary_faces(state.tets)
+        elem, local = np.nonzero(face_adjacency(state.tets) < 0)
+        tri = np.asarray(state.tets)[elem[:, None], LOCAL_FACES[local]]
         if len(tri) == 0:
-            return tri
+            return tri, elem
         u = np.sort(table[o[tri]].reshape(len(tri), 12), axis=1)
         first = np.concatenate([np.ones((len(u), 1), bool), u[:, 1:] != u[:, :-1]], axis=1) & (u >= 0)
         three = first.sum(axis=1) == 3
@@ -409,7 +425,7 @@ class FractureModel:
             v = u[three][first[three]].reshape(-1, 3)
             n0 = self._n_initial
             on_surface[three] = np.isin((v[:, 0] * n0 + v[:, 1]) * n0 + v[:, 2], self._surface_codes)
-        return tri[~on_surface]
+        return tri[~on_surface], elem[~on_surface]
 
     def write_event_log(self, path: str | os.PathLike) -> Path:
         """Write the event log as JSON lines (one event per line)."""

@@ -15,5 +15,6 @@ from . import sweeps  # noqa: F401
 from . import violent  # noqa: F401
 from . import fracture_stress  # noqa: F401
 from . import averaging  # noqa: F401
+from . import cohesive  # noqa: F401
 from . import validation  # noqa: F401
 from . import architecture  # noqa: F401

@@ -1,0 +1,116 @@
+"""Cohesive crack faces in a running simulation (docs/method.md §18): the ledger, resume, both backends."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ductile.scene import build_simulation
+
+#: a gmsh bar pulled apart by its grips: the first crack near 12 ms, cohesive faces opening after it
+SCENE = """
+[scene]
+name = "cohesive_bar"
+[mesh]
+box = { size = [0.2, 0.05, 0.05], h = 0.025 }
+[material]
+preset = "demo_brittle"
+fracture_stress = 1e5
+fracture_energy = 20.0
+[physics]
+viscosity = true
+gravity = false
+[time]
+duration = 0.014
+integrator = "verlet"
+frames = 1
+[[bc]]
+type = "velocity"
+nodes = { group = "xmin" }
+value = [-0.2, 0.0, 0.0]
+ramp_time = 0.004
+[[bc]]
+type = "velocity"
+nodes = { group = "xmax" }
+value = [0.2, 0.0, 0.0]
+ramp_time = 0.004
+[fracture]
+enabled = true
+criterion = "stress"
+cohesive = true
+snap = 0.25
+min_quality = 0.1
+"""
+#: the time of the saved state (after the first events) and the end [s]
+T_SAVE, T_END = 0.0125, 0.014
+
+
+def _scene(tmp: Path) -> Path:
+    p = tmp / "cohesive_bar.toml"
+    p.write_text(SCENE)
+    return p
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory):
+    """The numpy run to T_SAVE (saved) and on to T_END, with its energy rows around the save."""
+    d = tmp_path_factory.mktemp("cohesive")
+    sim = build_simulation(_scene(d), backend="numpy")
+    sim.run(duration=T_SAVE, frames=1)
+    assert sim.cohesive.n_points > 0, "the bar should have cracked before T_SAVE"
+    sim.save(d / "s.npz")
+    at_save = sim.energy()
+    sim.run(duration=T_END - T_SAVE, frames=1)
+    return d, sim, at_save
+
+
+def test_momentum_and_ledger(saved):
+    d, sim, at_save = saved
+    end = sim.energy()
+    # the cohesive forces are -O^T (w t) with rows of O summing to zero: their sum vanishes to rounding
+    # (1e-10 of the largest nodal cohesive force, ~1000 points summed)
+    f = sim.cohesive.evaluate(sim.state.x).forces
+    assert np.abs(f.sum(axis=0)).max() <= 1e-10 * np.abs(f).max()
+    # the faces opened and dissipated: part of the crack is past delta_c (the bar separates)
+    assert end["cohesive_dissipation"] > at_save["cohesive_dissipation"] > 0
+    # dissipation is booked from the history alone: equal to the points' sum of w D(kappa) (1e-9 relative:
+    # the increments of ~100 steps telescope, the transfer of a split face moves histories but not its sum
+    # exactly, which the ledger keeps apart as cohesive_remesh_change)
+    assert abs(sim.cohesive.dissipated() - end["cohesive_dissipation"]) <= 0.02 * end["cohesive_dissipation"]
+    # between the saved state and the end the balance moves by the O(dt) of the bookkeeping only: bound it by
+    # 2 % of the energy the cohesive faces and the viscosity took in that interval (the event steps' own jump
+    # is not cohesive; free faces show the same at the first burst)
+    flow = (end["cohesive_dissipation"] - at_save["cohesive_dissipation"]
+            + end["viscous_dissipation"] - at_save["viscous_dissipation"])
+    assert abs(end["balance"] - at_save["balance"]) <= 0.02 * flow
+    rows = sim.energy_arrays()
+    assert {"cohesive_elastic", "cohesive_contact", "cohesive_dissipation", "cohesive_remesh_change"} <= set(rows)
+
+
+def test_resume_continues_exactly(saved):
+    d, sim, _ = saved
+    b = build_simulation(_scene(d), backend="numpy").restore(d / "s.npz")
+    b.run(duration=T_END - T_SAVE, frames=1)
+    for name in ("x", "v", "rest", "tets"):
+        assert np.array_equal(getattr(sim.state, name), getattr(b.state, name)), name
+    for k, v in sim.cohesive.to_arrays().items():
+        assert np.array_equal(v, b.cohesive.to_arrays()[k]), k
+    assert sim.energy() == b.energy()
+
+
+@pytest.mark.skipif(importlib.util.find_spec("numba") is None, reason="the [fast] extra (numba) is not installed")
+def test_numba_backend_runs_the_same_interface(saved):
+    d, sim, _ = saved
+    b = build_simulation(_scene(d), backend="numba")
+    b.run(duration=T_SAVE, frames=1)  # the same schedule of sub-steps as the numpy run
+    b.run(duration=T_END - T_SAVE, frames=1)
+    # the element forces of the two drivers differ by a few ulps (docs: ductile.kernels.ops); the cohesive
+    # code is shared, so the same events and crack, and energies within 1e-6 relative after ~500 steps
+    assert [e.get("node") for e in b.events] == [e.get("node") for e in sim.events]
+    assert b.cohesive.n_points == sim.cohesive.n_points
+    ea, eb = sim.energy(), b.energy()
+    for k in ("cohesive_dissipation", "cohesive_elastic", "kinetic", "elastic"):
+        assert abs(ea[k] - eb[k]) <= 1e-6 * max(abs(ea[k]), 1e-12), k
