@@ -108,3 +108,12 @@ def test_refusals_name_the_parameter():
     with pytest.raises(ParamError, match="cohesive_penalty"):
         CohesiveInterface(law).rebuild(case.pair()[1], case.pair()[1], np.array([[0, 1, 2], [4, 6, 5]]),
                                        np.full(2, 0.02))
+
+
+def test_areas_count_one_side():
+    # both sides carry points with A/6 each: their weights sum to the face area once (1e-15 relative)
+    ifc, rest, up, area = case.pair()
+    a = ifc.areas()
+    assert abs(a["inserted"] / area - 1.0) <= 1e-15 and a["separated"] == 0.0 and a["damaged"] == 0.0
+    ifc.kappa[:] = case.LAW.delta_c  # every point at the critical opening: traction-free, the open crack
+    assert abs(ifc.areas()["separated"] / area - 1.0) <= 1e-15

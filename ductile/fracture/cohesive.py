@@ -355,14 +355,24 @@ class CohesiveInterface:
         """Energy dissipated by the current points' histories [J] (sum of ``w D(kappa)``)."""
         return float(self.weight @ self._D) if self.n_points else 0.0
 
+    def areas(self) -> dict[str, float]:
+        """Crack area (rest, one side: the weights of both sides' points sum to it) by state [m^2]:
+        ``inserted`` (every paired point), ``damaged`` (past the rising branch, ``kappa > delta_0``) and
+        ``separated`` (traction-free, ``kappa >= delta_c``: the open crack)."""
+        if self.n_points == 0:
+            return {"inserted": 0.0, "damaged": 0.0, "separated": 0.0}
+        d0 = self.law.sigma_c / self.stiffness
+        return {"inserted": float(self.weight.sum()), "damaged": float(self.weight[self.kappa > d0].sum()),
+                "separated": float(self.weight[self.kappa >= self.law.delta_c].sum())}
+
     def summary(self) -> dict[str, Any]:
-        """Counts for ``summary.json``: faces, points, unmatched points, points past ``delta_c``."""
+        """Counts for ``summary.json``: faces, points, unmatched points, points past ``delta_c``, areas."""
         matched = self.twin >= 0
         return {"faces": int(len(self.faces)), "points": int(self.n_points),
                 "unmatched_points": int((~matched).sum()),
                 "separated_points": int((matched & (self.kappa >= self.law.delta_c)).sum()),
                 "delta_c": self.law.delta_c, "dissipated": self.dissipated(),
-                "remesh_change": self.transfer_change}
+                "remesh_change": self.transfer_change, "area": self.areas()}
 
     # ---- saving -------------------------------------------------------------------------------
     def to_arrays(self) -> dict[str, np.ndarray]:
