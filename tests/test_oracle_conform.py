@@ -28,7 +28,11 @@ def test_independent_implementation_conforms(tmp_path):
         assert any(c["oracle"] == oracle and c["case"].startswith("generated/") for c in cases.values())
     must = [c for c in cases.values() if c["tier"] == "must-pass"]
     assert must and all(c["passed"] is True and c["worst"] <= 1.0 for c in must)
-    assert cases["trace_thesis_cube.json"]["tier"] == "informative" and cases["trace_thesis_cube.json"]["passed"] is None
+    # the independent implementation answers the three oracles only: the trace's cases are run, fail and are
+    # informative (tests/test_oracle_trace.py runs ductile itself as a conforming trace command)
+    trace = [c for c in cases.values() if c["case"].startswith("trace_")]
+    assert trace and all(c["tier"] == "informative" and c["passed"] is False
+                         and c["first_failure"].startswith("command: exit status 2") for c in trace)
 
 
 def test_broken_implementation_fails_naming_the_field():
@@ -47,7 +51,7 @@ def test_a_command_that_crashes_or_writes_garbage_fails(tmp_path):
     bad.write_text("import sys\nprint('not json')\n")
     res = conform([sys.executable, str(bad)], quick=True, generated=0)
     run = [r for r in res if r.passed is not None]
-    assert run and all(r.passed is False and r.first_failure.startswith("command: stdout: invalid JSON")
+    assert len(run) == len(res) and all(r.passed is False and r.first_failure.startswith("command: stdout: invalid JSON")
                        for r in run)
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from ductile.oracle.compare import compare_documents
-from ductile_verification.golden.generate import HERE, compare_trace
+from ductile_verification.golden.generate import HERE
 
 ELEMENT = sorted(HERE.glob("element_*.json"))
 SEPARATION = sorted(HERE.glob("separation_*.json"))
@@ -122,21 +122,3 @@ def test_fracture_one_percent_is_caught(path):
             g = copy.deepcopy(exp)
             g["invariants"][inv][side] *= 1.01
             assert compare_documents("fracture", exp, g, tol)[0], (path.name, inv, side)
-
-
-def test_trace_one_percent_is_caught_and_step_one_has_a_floor():
-    d = _load(HERE / "trace_thesis_cube.json")
-    exp, tol = d["expected"], d["tolerance"]
-    assert compare_trace(exp, exp, tol["rtol"], tol["atol"]) == []
-    # step 1's eigenvalues are rounding noise (~1e-12 N): another summation order may give other noise
-    g = copy.deepcopy(exp)
-    s1 = np.asarray(g["steps"][0]["largest_eigenvalues"])
-    assert np.abs(s1).max() < 1e-3 * tol["atol"]["largest_eigenvalues"]
-    # a difference 7.8e8 times the old allowed one (rtol * max |step 1|), as another correct kernel gave
-    g["steps"][0]["largest_eigenvalues"] = (s1 + 7.8e8 * tol["rtol"] * np.abs(s1).max()).tolist()
-    assert compare_trace(exp, g, tol["rtol"], tol["atol"]) == []
-    for k in ("x", "v", "largest_eigenvalues"):
-        for step in (1, len(exp["steps"]) - 1):
-            g = copy.deepcopy(exp)
-            g["steps"][step][k] = (np.asarray(exp["steps"][step][k]) * 1.01).tolist()
-            assert compare_trace(exp, g, tol["rtol"], tol["atol"]), (k, step)

@@ -38,6 +38,8 @@ ORACLES: dict[str, tuple[str, str, str]] = {
                  "one fracture event at a node with a given plane (local remeshing, node replication)"),
     "separation": ("ductile.oracle.separation", "separation_oracle",
                    "per-node separation tensor, eigenvalues and the direction of the largest"),
+    "trace": ("ductile.oracle.trace", "trace_oracle",
+              "a step-level trace of a small simulation (the step protocol of conform; docs/oracle-conform.md)"),
 }
 
 
@@ -91,6 +93,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--seed", type=int, default=2026, help="seed of the generated cases (default 2026)")
     f.add_argument("--timeout", type=float, default=120.0, help="seconds per case (default 120)")
     f.add_argument("--json", metavar="FILE", help="also write the report as JSON to FILE")
+    f.add_argument("--oracle", action="append", choices=("element", "separation", "fracture", "trace"),
+                   dest="oracles", metavar="ORACLE", help="only the cases of this oracle (repeatable; default all: "
+                   "element, separation, fracture, trace)")
+    f.add_argument("--trace-must-pass", action="store_true", help="the trace's cases (from the start and the "
+                   "replay of each step) are must-pass instead of informative")
     f.add_argument("command", nargs=argparse.REMAINDER, metavar="-- COMMAND...",
                    help="the implementation under test; ORACLE is appended as its last argument")
     f.set_defaults(func=_conform)
@@ -136,7 +143,10 @@ def _tolerance_and_input(args: argparse.Namespace, exp: dict, kind: str, expecte
         return dict(exp["tolerance"])
     if golden:
         inp = exp["input"]
-    tol = default_tolerance(kind, inp, expected, DEFAULT_RTOL if args.rtol is None else args.rtol)
+    from ..oracle._trace_compare import TRACE_RTOL
+
+    default = TRACE_RTOL if kind == "trace" else DEFAULT_RTOL
+    tol = default_tolerance(kind, inp, expected, default if args.rtol is None else args.rtol)
     if inp is not None and not golden:
         # a bare EXPECTED carries no input: the one given must produce it, else its floors are not EXPECTED's
         problems, _ = compare_documents(kind, expected, json.loads(json.dumps(to_json(_load(kind)(inp)))), tol)
@@ -161,7 +171,7 @@ def _compare(args: argparse.Namespace) -> int:
         kind = exp["oracle"] if is_golden(exp) else guess_oracle(expected)
         if kind not in ORACLES:
             raise OracleInputError(f"EXPECTED: a golden file of the {kind!r} oracle ('compare' takes element, "
-                                   "separation and fracture outputs)")
+                                   "separation, fracture and trace outputs)")
         if args.rtol is not None and not (math.isfinite(args.rtol) and args.rtol >= 0):
             raise OracleInputError(f"--rtol: must be a finite number >= 0, got {args.rtol}")
         tol = _tolerance_and_input(args, exp, kind, expected)
@@ -192,7 +202,10 @@ def _conform(args: argparse.Namespace) -> int:
     if args.generated is not None and args.generated < 0 or not args.timeout > 0:
         print("ductile oracle conform: error: --generated must be >= 0 and --timeout > 0", file=sys.stderr)
         return 2
-    results = conform(command, quick=args.quick, generated=args.generated, seed=args.seed, timeout=args.timeout)
+    from ..oracle.conform import ORACLE_NAMES
+
+    results = conform(command, quick=args.quick, generated=args.generated, seed=args.seed, timeout=args.timeout,
+                      oracles=tuple(args.oracles or ORACLE_NAMES), trace_must_pass=args.trace_must_pass)
     for line in report_lines(results, command):
         print(line)
     doc = report_json(results, command)

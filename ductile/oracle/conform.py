@@ -1,13 +1,16 @@
 """``ductile oracle conform -- COMMAND...``: certify another implementation against the oracle contract.
 
 The command under test is run once per case as ``COMMAND... ORACLE`` (``ORACLE`` one of
-``element``, ``separation``, ``fracture``, appended as the last argument), with the oracle input
+``element``, ``separation``, ``fracture``, ``trace``, appended as the last argument), with the oracle input
 as JSON on stdin; it must write the oracle's output document as JSON on stdout and exit 0
 (``docs/oracle-conform.md``). The cases are every golden file (``verification/golden``) and a
 seeded set of generated cases per oracle (:mod:`ductile.oracle.cases`, expected outputs from
 ductile's own oracles). Each output is compared under the rule of ``docs/oracle-tolerance.md``
 (:func:`ductile.oracle.compare.compare_documents`); the report gives, per case, pass or fail,
 the largest difference as a fraction of the allowed and the first finding (field and entry).
+The golden trace is run as a step protocol: once from the start, and once per step from the expected
+state of the step before (the replay, :func:`ductile.oracle._trace_compare.replay_cases`), compared
+step by step (:func:`ductile.oracle._trace_compare.compare_trace`).
 
 Tiers (test262 / Khronos CTS style): a ``must-pass`` case that fails makes the run fail (exit 1);
 an ``informative`` case is reported only. :data:`TIERS` states the tier of every case kind.
@@ -21,27 +24,30 @@ import subprocess
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 from ..errors import OracleInputError
 from ._json import parse_json, to_json
 
-__all__ = ["CONTRACT_VERSION", "TIERS", "Result", "golden_dir", "run_case", "conform", "report_lines", "report_json"]
+__all__ = ["CONTRACT_VERSION", "TIERS", "ORACLE_NAMES", "Result", "golden_dir", "run_case", "conform", "report_lines", "report_json"]
 
 #: Version of the oracle contract the report certifies against (docs, schemas, golden files, tolerance
-#: rule). 1.x: element, separation and fracture oracles; the trace is informative (not run) in 1.x.
-CONTRACT_VERSION = "1.1"
+#: rule). 1.x: element, separation and fracture oracles; 1.2 added the trace's step protocol and replay.
+CONTRACT_VERSION = "1.2"
 #: tier and reason per case kind (golden file prefix or generated oracle)
 TIERS: dict[str, tuple[str, str]] = {
     "element_": ("must-pass", "the element oracle's contract (docs/oracle-element.md)"),
     "separation_": ("must-pass", "the separation oracle's contract (docs/oracle-separation.md)"),
     "fracture_": ("must-pass", "the fracture oracle's contract (docs/oracle-fracture.md)"),
-    "trace_": ("informative", "an end-to-end replay of the simulation; no step protocol in contract 1.x, "
-                              "so conform does not run it (compare a replay with compare_trace)"),
+    "trace_": ("informative", "the trace's step protocol (docs/oracle-conform.md, 'The trace'): a whole "
+                              "simulation beyond the three oracles, run and reported; --trace-must-pass makes "
+                              "it (and its replay) must-pass"),
     "generated/element": ("must-pass", "seeded inputs of the element contract (ductile.oracle.cases)"),
     "generated/separation": ("must-pass", "seeded inputs of the separation contract"),
     "generated/fracture": ("must-pass", "seeded events of the fracture contract"),
 }
+#: the oracles a conforming command answers (the ``ORACLE`` argument)
+ORACLE_NAMES = ("element", "separation", "fracture", "trace")
 #: the golden files --quick takes (one or two per oracle, small inputs)
 QUICK_GOLDEN = ("element_uniaxial.json", "element_sliver_far.json", "element_plastic.json",
                 "separation_cube5_stretched.json", "separation_cube5_rigid.json",
@@ -80,16 +86,19 @@ def golden_dir() -> Path:
     return Path(spec.origin).parent
 
 
-def _tier(case: str) -> tuple[str, str]:
+def _tier(case: str, trace_must_pass: bool = False) -> tuple[str, str]:
+    if trace_must_pass and case.startswith("trace_"):
+        return "must-pass", "--trace-must-pass"
     return next((t for prefix, t in TIERS.items() if case.startswith(prefix)), ("must-pass", "default"))
 
 
 def run_case(command: Sequence[str], case: str, oracle: str, inp: Any, expected: Any, tolerance: Any,
-             timeout: float) -> Result:
-    """Run ``command`` on one input and compare its output with ``expected``."""
+             timeout: float, tier: str | None = None) -> Result:
+    """Run ``command`` on one input and compare its output with ``expected`` (``tier``: the case's, by
+    default from :data:`TIERS`)."""
     from .compare import compare_documents
 
-    tier = _tier(case)[0]
+    tier = tier or _tier(case)[0]
     t0 = time.perf_counter()
 
     def fail(msg: str) -> Result:
@@ -119,8 +128,20 @@ def run_case(command: Sequence[str], case: str, oracle: str, inp: Any, expected:
                   time.perf_counter() - t0)
 
 
-def _cases(quick: bool, generated: int, seed: int) -> Iterable[tuple[str, str, Any, Any, Any]]:
-    """(case, oracle, input, expected, tolerance) of every golden file, then of the generated cases."""
+def _trace_cases(name: str, d: Mapping[str, Any], quick: bool) -> Iterable[tuple[str, str, Any, Any, Any]]:
+    """The golden trace from the start, then its replay per step (``--quick``: of the first and last step)."""
+    from ._trace_compare import replay_cases
+
+    yield name, "trace", d["input"], d["expected"], d["tolerance"]
+    reps = replay_cases(d["input"], d["expected"], d["tolerance"])
+    for k, inp, exp, tol in (reps[:1] + reps[-1:] if quick and len(reps) > 2 else reps):
+        yield f"{name}/replay-{k:02d}", "trace", inp, exp, tol
+
+
+def _cases(quick: bool, generated: int, seed: int,
+           oracles: Sequence[str] = ORACLE_NAMES) -> Iterable[tuple[str, str, Any, Any, Any]]:
+    """(case, oracle, input, expected, tolerance) of every golden file (of ``oracles``), then of the
+    generated cases."""
     from .compare import default_tolerance
     from .element import element_oracle
     from .fracture import fracture_oracle
@@ -131,27 +152,33 @@ def _cases(quick: bool, generated: int, seed: int) -> Iterable[tuple[str, str, A
         if quick and path.name not in QUICK_GOLDEN and not path.name.startswith("trace_"):
             continue
         d = json.loads(path.read_text(encoding="utf-8"))
+        if d["oracle"] not in oracles:
+            continue
+        if d["oracle"] == "trace":
+            yield from _trace_cases(path.name, d, quick)
+            continue
         yield path.name, d["oracle"], d["input"], d["expected"], d["tolerance"]
     ours = {"element": element_oracle, "separation": separation_oracle, "fracture": fracture_oracle}
     for oracle, fn in ours.items():
+        if oracle not in oracles:
+            continue
         for case, inp, rtol in generated_cases(oracle, generated, seed):
             expected = json.loads(json.dumps(to_json(fn(json.loads(json.dumps(inp))))))
             yield case, oracle, inp, expected, default_tolerance(oracle, inp, expected, rtol)
 
 
 def conform(command: Sequence[str], quick: bool = False, generated: int | None = None, seed: int = 2026,
-            timeout: float = 120.0) -> list[Result]:
+            timeout: float = 120.0, oracles: Sequence[str] = ORACLE_NAMES,
+            trace_must_pass: bool = False) -> list[Result]:
     """Run ``command`` over the golden files and ``generated`` seeded cases per oracle (default 8,
-    2 with ``quick``); returns one :class:`Result` per case, in the order of the report."""
+    2 with ``quick``), restricted to ``oracles``; returns one :class:`Result` per case, in the order of
+    the report. ``trace_must_pass`` makes the trace's cases must-pass (default: informative)."""
     n = (2 if quick else 8) if generated is None else generated
-    out = []
-    for case, oracle, inp, expected, tol in _cases(quick, n, seed):
-        tier, why = _tier(case)
-        if oracle not in ("element", "separation", "fracture"):
-            out.append(Result(case, oracle, tier, None, note=f"not run: {why}"))
-            continue
-        out.append(run_case(command, case, oracle, inp, expected, tol, timeout))
-    return out
+    unknown = sorted(set(oracles) - set(ORACLE_NAMES))
+    if unknown:
+        raise OracleInputError(f"unknown oracle {unknown[0]!r} (one of {', '.join(ORACLE_NAMES)})")
+    return [run_case(command, case, oracle, inp, expected, tol, timeout, _tier(case, trace_must_pass)[0])
+            for case, oracle, inp, expected, tol in _cases(quick, n, seed, oracles)]
 
 
 def report_lines(results: Sequence[Result], command: Sequence[str]) -> list[str]:

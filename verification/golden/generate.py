@@ -482,7 +482,9 @@ def trace_gaps(records: list[np.ndarray], tau: float) -> float:
 
 
 def _run_trace() -> tuple[Any, dict[str, Any], list[dict[str, Any]], list[np.ndarray]]:
-    from ductile import element as el_
+    """The traced run: ductile's trace oracle (:func:`ductile.oracle.trace.run_trace`) on the input of
+    :func:`trace_cube`; returns (simulation, input, step records, eigenvalues of every detection)."""
+    from ductile.oracle.trace import run_trace
 
     sim = trace_cube()
     inp = {"points": sim.state.rest.tolist(), "initial_tets": sim.state.tets.tolist(),
@@ -491,28 +493,10 @@ def _run_trace() -> tuple[Any, dict[str, Any], list[dict[str, Any]], list[np.nda
            "fracture": {"snap": sim.model.snap, "min_quality": sim.model.min_quality, "min_size": sim.model.min_size},
            # the velocity each corner is driven at (imposed after every kick; copies of a driven node stay
            # driven): driven_velocities above are the velocities before step 1, zeros
-           "prescribed_velocities": {str(i): [float(x) for x in c.value] for i, c in enumerate(sim.conditions)}}
-    records: list[np.ndarray] = []
-    detect = sim.model.detect
-
-    def recording_detect(state: Any, es: Any, scatter_op: Any = None) -> Any:
-        zeta = el_.separation_tensors(es.forces_tensile, es.forces_compressive, state.tets, state.n_nodes)
-        records.append(np.linalg.eigvalsh(0.5 * (zeta + np.swapaxes(zeta, 1, 2))))
-        return detect(state, es, scatter_op)
-
-    sim.model.detect = recording_detect
-    steps = []
-    for _ in range(TRACE_STEPS):
-        n_ev, n_rec = len(sim.events), len(records)
-        sim.step()
-        steps.append({"step": sim.state.step, "t": sim.state.t, "dt": sim.dt, "n_nodes": sim.state.n_nodes,
-                      "n_elements": sim.state.n_elements, "x": sim.state.x.tolist(), "v": sim.state.v.tolist(),
-                      "tets": sim.state.tets.tolist(),
-                      "largest_eigenvalues": records[n_rec][:, 2].tolist() if len(records) > n_rec else [],
-                      "events": [{k: ev[k] for k in ("kind", "node", "eigenvalue", "normal", "status", "copy",
-                                                      "elements_created") if k in ev}
-                                 for ev in sim.events[n_ev:]]})
-    return sim, inp, steps, records
+           "prescribed_velocities": {str(i): [float(x) for x in c.value] for i, c in enumerate(sim.conditions)},
+           "safety": sim.safety}
+    ran, steps, records = run_trace(json.loads(json.dumps(inp)))
+    return ran, inp, steps, records
 
 
 def trace_docs() -> dict[str, dict[str, Any]]:
@@ -535,54 +519,27 @@ def trace_docs() -> dict[str, dict[str, Any]]:
                        "separation eigenvalue of every node at that step's detection. Smallest relative gap of any "
                        f"decision (eigenvalue vs toughness, processing order, normal direction): {gap:.3g}",
         "produced_by": f"verification/golden/generate.py from ductile {__version__} "
-                       "(verification.golden.generate.trace_cube, ductile.simulation.Simulation)",
-        "tolerance": {"rtol": 1e-9, "atol": {"largest_eigenvalues": trace_eigenvalue_floor(inp)},
-                      "rule": "x, v: max |diff| <= rtol * max |expected| per step; largest_eigenvalues: max |diff| "
-                              "<= rtol * max |expected| + atol per step (atol: the separation floor of the initial "
-                              "mesh at rest, docs/oracle-tolerance.md); counts, tets and events (kind, node, "
-                              "status) exactly",
-                      "reason": "rounding differences grow through the steps; every decision of the trace is at "
-                                f"least {gap:.2g} (relative) away from a tie, far above rounding"},
+                       "(verification.golden.generate.trace_cube, ductile.oracle.trace.run_trace)",
+        "tolerance": trace_file_tolerance(inp, {"steps": steps}, gap),
         "input": inp,
         "expected": {"steps": steps},
     }}
 
 
-def trace_eigenvalue_floor(inp: dict[str, Any]) -> float:
-    """The absolute floor of the trace's largest eigenvalues: the largest per-node separation floor
-    (``ductile.oracle.compare.separation_floors``) of the initial mesh at rest, i.e. the rounding of
-    the eigenvalues of a state without strain (step 1's eigenvalues are that rounding, ~1e-12 N); two
-    significant digits, rounded up."""
-    from ductile.oracle.compare import separation_floors
+def trace_file_tolerance(inp: dict[str, Any], expected: dict[str, Any], gap: float) -> dict[str, Any]:
+    """The trace file's tolerance: ``rtol`` and the per-step, per-node floors of
+    :func:`ductile.oracle._trace_compare.trace_tolerance` (docs/oracle-tolerance.md, "The trace")."""
+    from ductile.oracle._trace_compare import trace_tolerance
 
-    mat = {k: v for k, v in inp["material"].items() if k not in ("name", "sources")}
-    a = max(separation_floors({"points": inp["points"], "tets": inp["initial_tets"], "material": mat})["eigenvalues"])
-    e = int(np.floor(np.log10(a)))
-    return float(np.ceil(a / 10.0 ** (e - 1)) * 10.0 ** (e - 1))
-
-
-def compare_trace(expected: dict[str, Any], got: dict[str, Any], rtol: float,
-                  atol: dict[str, float] | None = None) -> list[str]:
-    """Differences between two traces beyond the tolerance (``atol``: absolute floors per field)."""
-    problems = []
-    if len(expected["steps"]) != len(got["steps"]):
-        return ["different number of steps"]
-    for e, g in zip(expected["steps"], got["steps"]):
-        for k in ("step", "n_nodes", "n_elements", "tets"):
-            if e[k] != g[k]:
-                problems.append(f"step {e['step']}: '{k}' differs")
-        if problems:
-            return problems
-        for k in ("x", "v", "largest_eigenvalues"):
-            E, G = np.asarray(e[k], float), np.asarray(g.get(k, []), float)
-            if E.shape != G.shape:
-                problems.append(f"step {e['step']}: '{k}' has shape {G.shape}, expected {E.shape}")
-            elif E.size and not np.abs(E - G).max() <= rtol * np.abs(E).max() + (atol or {}).get(k, 0.0):
-                problems.append(f"step {e['step']}: '{k}' max |diff| {np.abs(E - G).max():.3g}")
-        key = lambda evs: [(x.get("kind"), x.get("node"), x.get("status")) for x in evs]  # noqa: E731
-        if key(e["events"]) != key(g["events"]):
-            problems.append(f"step {e['step']}: events differ")
-    return problems
+    tol = trace_tolerance(inp, expected)
+    return {"rtol": tol["rtol"], "atol_steps": tol["atol_steps"],
+            "rule": "per step, field k, node e: |diff| <= rtol * max |expected[k]| of the step + atol_steps[step][k][e] "
+                    "(rest, x, v: no floor; forces and largest_eigenvalues: the floors of that node in that step's "
+                    "state; an event's eigenvalue that of its node, its normal atol_steps[step].normal[event]); t, dt "
+                    "to rtol; counts, connectivity (numbering-free) and events (kind, node, status, copy, "
+                    "elements_created) exactly (docs/oracle-tolerance.md)",
+            "reason": "rounding differences grow through the steps; every decision of the trace is at "
+                      f"least {gap:.2g} (relative) away from a tie, far above rounding"}
 
 
 def compare(expected: dict[str, Any], got: dict[str, Any], tolerance: dict[str, Any]) -> list[str]:
@@ -596,8 +553,9 @@ def drift(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], float]:
     tol = old["tolerance"]
     if new["oracle"] in ("element", "separation", "fracture"):
         return compare_documents(new["oracle"], old["expected"], new["expected"], tol)
-    problems = compare_trace(old["expected"], new["expected"], tol["rtol"], tol.get("atol"))
-    return problems, (np.inf if problems else 0.0)
+    from ductile.oracle._trace_compare import compare_trace as _compare_trace
+
+    return _compare_trace(old["expected"], new["expected"], tol)
 
 
 def _contains(old: Any, new: Any) -> bool:
@@ -626,7 +584,8 @@ def retolerance(directory: Path = HERE) -> list[str]:
             tol = _tolerance(new["oracle"], old["input"], old["expected"], _LOWER_RTOL.get(fname, 1e-12),
                              new["tolerance"]["reason"])
         elif new["oracle"] == "trace":
-            tol = {**new["tolerance"], "atol": {"largest_eigenvalues": trace_eigenvalue_floor(old["input"])}}
+            tol = {**new["tolerance"], **trace_file_tolerance(old["input"], old["expected"], 0.0)}
+            tol["reason"] = new["tolerance"]["reason"]
         else:
             tol = new["tolerance"]
         grown = _adds_only(old["input"], new["input"])

@@ -149,26 +149,32 @@ def _trace(name: str, d: dict[str, Any]) -> str:
 {steps[-1]['n_nodes']} nodes after {when}. Its description:
 "{d['description']}"
 
-`input` holds the rest points, the initial connectivity (recorded before the
-run), `driven_velocities` (the velocities of the state before step 1: zeros,
-the initial velocity), `prescribed_velocities` (the velocity each corner is
-driven at: rate times corner minus centre, the centre the mean of the rest
-points), the material, the integrator and the fracture parameters (`snap`,
-`min_quality`, `min_size`). Rules an implementation must follow beyond
-`docs/method.md`: each step evaluates the
-forces at the start, detects and processes the events, and when the mesh
-changed **evaluates the forces again on the split mesh** (no second plastic
-update) before the kick, taking the new mesh's stable step if it is smaller;
-the prescribed velocities are imposed after the kick. After every step
-`expected.steps` holds the time, step size, node and element counts,
-positions `x`, velocities `v`, connectivity, the largest separation
-eigenvalue of every node at that step's detection, and the events (kind,
-node, eigenvalue, normal, status; `kind`, `node` and `status` must match
-exactly). Tolerance: `x`, `v` to `rtol = {d['tolerance']['rtol']:g}` of the
-step's largest value; the eigenvalues also with the floor
-`{d['tolerance']['atol'].get('largest_eigenvalues', 0):g}` N
-(`docs/oracle-tolerance.md`). It is an informative case of
-`ductile oracle conform` (no step protocol in contract 1.x).
+`input` (schema `ductile/schemas/trace_oracle_input.json`) holds the rest
+points, the initial connectivity (recorded before the run),
+`driven_velocities` (despite the name, the velocity of every node in the
+state before step 1: the initial velocity, zeros), `prescribed_velocities`
+(the velocity each corner, and every copy of it, is driven at: rate times
+corner minus centre, the centre the mean of the rest points), the material,
+the integrator, the safety factor of the stable step and the fracture
+parameters (`snap`, `min_quality`, `min_size`). Rules an implementation must
+follow beyond `docs/method.md` (`docs/oracle-conform.md`, "The trace"): each
+step evaluates the forces at the start, detects and processes the events,
+and when the mesh changed **evaluates the forces again on the split mesh**
+(no second plastic update) before the kick, taking the new mesh's stable
+step if it is smaller; the prescribed velocities are imposed after the kick.
+After every step `expected.steps` holds the time, step size, node and
+element counts, rest and world positions, velocities, the nodal forces of
+the kick, the connectivity, the largest separation eigenvalue of every node
+at that step's detection, and the events (schema
+`ductile/schemas/trace_oracle_output.json`). Tolerance: `rtol =
+{d['tolerance']['rtol']:g}` of each field's largest value in the step, plus
+per-step, per-node floors (`tolerance.atol_steps`) for the forces and the
+eigenvalues, the floors of the other oracles in that step's state
+(`docs/oracle-tolerance.md`); counts, connectivity (any numbering of created
+nodes and elements) and the events' kind, node, status, copy and
+`elements_created` exactly. `ductile oracle conform` runs it as a step
+protocol, from the start and replayed step by step from the expected state
+(informative unless `--trace-must-pass`).
 """
 
 
