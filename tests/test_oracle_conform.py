@@ -36,7 +36,8 @@ def test_independent_implementation_conforms(tmp_path):
 
 
 def test_broken_implementation_fails_naming_the_field():
-    results = conform([*RUN, "--broken"], quick=True, generated=1)
+    # the three oracles the independent implementation answers (its trace cases fail: see above)
+    results = conform([*RUN, "--broken"], quick=True, generated=1, oracles=("element", "separation", "fracture"))
     failed = [r for r in results if r.passed is False]
     # every element case fails (forces 1 % off: >> rtol, 1.2e-6 for the far sliver, and the floors),
     # nothing else does
