@@ -4,9 +4,12 @@
 * ``separation``: per-node separation tensors of a mesh
   (:func:`ductile.oracle.separation.separation_oracle`);
 * ``fracture``: one fracture event (:func:`ductile.oracle.fracture.fracture_oracle`);
+* ``trace``: a step-level trace of a small simulation, ductile's own step
+  (:func:`ductile.oracle.trace.trace_oracle`; ``_trace_compare``: its per-step floors, the
+  numbering-free step-by-step comparison and the replay cases);
 * ``compare``: two outputs under the tolerance rule, fracture outputs canonically
   (``_fracture_check``: the strict checks of a fracture output; ``_fracture_compare``:
-  the numbering-free comparison);
+  the numbering-free comparison; ``_floors``: the floor terms the rules share);
 * ``conform``: ``ductile oracle conform``, certify another implementation (golden files
   and the seeded cases of ``cases``);
 * ``_json``: the strict JSON reading, checking and writing they share;
