@@ -310,9 +310,12 @@ class CohesiveInterface:
         self.transfer_change += self.energies(x) - before
 
     # ---- evaluation --------------------------------------------------------------------------
-    def _normals(self, x: np.ndarray, faces: np.ndarray) -> np.ndarray:
-        n, _, _ = _face_frames(x[faces])
-        return n
+    def _normals(self, x: np.ndarray) -> np.ndarray:
+        """Current unit outward normals of the crack faces ``(F, 3)``."""
+        P = x[self.faces]
+        c = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return c / np.sqrt(np.einsum("ij,ij->i", c, c))[:, None]
 
     def evaluate(self, x: np.ndarray, update: bool = False) -> CohesiveForces:
         """Cohesive and contact forces at positions ``x``; with ``update`` the history moves on and the
@@ -322,10 +325,11 @@ class CohesiveInterface:
             return CohesiveForces(np.zeros((n_nodes, 3)), 0.0, 0.0, 0.0)
         law = self.law
         d = self._op @ x
-        own = np.repeat(self._normals(x, self.faces), 3, axis=0)
-        other = self._normals(x, self.faces[np.maximum(self.twin, 0)])
+        nf = self._normals(x)
+        own = np.repeat(nf, 3, axis=0)
         # contact only while the faces still face each other and are near (docs/method.md §18.4)
-        facing = (np.einsum("ij,ij->i", own, other) < 0.0) & (np.linalg.norm(d, axis=1) < np.repeat(self.size, 3))
+        facing = ((np.einsum("ij,ij->i", own, nf[np.maximum(self.twin, 0)]) < 0.0)
+                  & (np.einsum("ij,ij->i", d, d) < np.repeat(self.size, 3) ** 2))
         t = np.empty((3, len(d)))
         with ops.ieee():
             kappa, psi, psi_c, D = law_kernel.traction(d.T, own.T, self.kappa, self.stiffness, facing, law.sigma_c,
