@@ -10,7 +10,7 @@ and the free model on that mesh (the springs' share of the bound).
 
 Run::
 
-    python -m verification.studies.bench_cohesive [SCENE.toml] [--h H] [--steps N] [--repeats R]
+    python -m verification.studies.bench_cohesive [SCENE.toml] [--h H] [--steps N] [--repeats R] [--state S.npz]
 """
 
 from __future__ import annotations
@@ -26,14 +26,19 @@ from pathlib import Path
 from ductile.scene import build_simulation, load_scene
 
 
+def _mesh(scene: Path, sc, h: float | None):
+    """The scene's gmsh geometry meshed at ``h`` (None: the scene's own mesh)."""
+    if h is None or "geo" not in sc.data["mesh"]:
+        return None
+    from ductile.meshing import from_geo
+
+    return from_geo(str((scene.parent / sc.data["mesh"]["geo"]["file"]).resolve()), h)
+
+
 def cracked(scene: Path, h: float | None, until: float, backend: str) -> tuple[object, Path]:
     """A cohesive simulation of ``scene`` run to ``until`` past its first split, and its saved state."""
     sc = load_scene(scene)
-    mesh = None
-    if h is not None and "geo" in sc.data["mesh"]:
-        from ductile.meshing import from_geo
-
-        mesh = from_geo(str((scene.parent / sc.data["mesh"]["geo"]["file"]).resolve()), h)
+    mesh = _mesh(scene, sc, h)
     sim = build_simulation(sc, mesh=mesh, backend=backend)
     if sim.cohesive is None:
         raise SystemExit(f"{scene}: the scene has no cohesive faces ([fracture] cohesive = true)")
@@ -72,8 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--backend", default="numpy")
+    ap.add_argument("--state", default=None, help="a saved cracked state of this scene and mesh (skips the run)")
     a = ap.parse_args(argv)
-    (sc, mesh), path = cracked(Path(a.scene), a.h, a.until, a.backend)
+    if a.state is None:
+        (sc, mesh), path = cracked(Path(a.scene), a.h, a.until, a.backend)
+    else:
+        sc, path = load_scene(Path(a.scene)), Path(a.state)
+        mesh = _mesh(Path(a.scene), sc, a.h)
 
     def build():
         return build_simulation(sc, mesh=mesh, backend=a.backend)
