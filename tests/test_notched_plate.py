@@ -55,3 +55,15 @@ def test_lefm_peak_of_the_scene_material():
                                                                                          * 2.8266), rel=1e-4)
     # the cohesive zone E' G_c / sigma_c^2 = 5e6 * 100 / 1e10 = 0.05 m: as long as the ligament
     assert est["plane_stress"]["cohesive_zone_over_ligament"] == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_compliance_factor_of_a_long_strip_in_tension_is_tadas():
+    # The independent LEFM reference (scikit-fem, Irwin-Kies) on the handbook's own configuration: a strip
+    # six widths long in uniform tension, ends free to rotate, a/W = 0.5, a slot 0.5 mm wide. Tada's
+    # 2.827 is for a zero-width crack; the slot lengthens the effective crack (measured +2.2 % at 2 mm,
+    # +0.55 % at 0.5 mm, so about 1 % per mm), so 1 % at 0.5 mm.
+    from ductile_verification.references.sent_compliance import geometry_factor
+
+    f = geometry_factor(0.05, "traction", length=0.6, slot=0.0005, h_root=5e-5)["f"]
+    assert f == pytest.approx(npl.tada_f(0.5), rel=0.01)

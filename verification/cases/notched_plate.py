@@ -33,16 +33,16 @@ COHESIVE = False
 AVERAGING_RADIUS: float | None = None
 
 
-def _figure(rows: list[dict], lefm: dict):
+def _figure(rows: list[dict], lefm: dict, lefm_clamped: dict):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for r in rows:
         hist = np.array(r["history"]) if r["history"] else np.zeros((0, 3))
         ax.plot(1e3 * hist[:, 1], hist[:, 2], lw=1, label=f"h = {1e3 * r['h']:g} mm: peak {r['peak_force']:.0f} N")
-    for key, style in (("plane_stress", "--"), ("plane_strain", ":")):
-        ax.axhline(lefm[key]["peak_force"], color="gray", ls=style,
-                   label=f"LEFM, {key.replace('_', ' ')}, G_c = {study.G_C:g} J/m^2")
+    for est, what, color in ((lefm, "Tada f, free ends", "gray"), (lefm_clamped, "clamped f", "black")):
+        ax.axhline(est["plane_stress"]["peak_force"], color=color, ls="--",
+                   label=f"LEFM ({what} = {est['f']:.3f}), plane stress, G_c = {study.G_C:g} J/m^2")
     ax.set_xlabel("grip opening [mm]")
     ax.set_ylabel("grip force [N]")
     ax.set_title("notched plate, " + ("cohesive" if COHESIVE else "papers' model (no fracture energy)"))
@@ -55,6 +55,11 @@ def _figure(rows: list[dict], lefm: dict):
 @case("notched_plate_convergence", "single-edge-notched plate, slow mode-I tension on four meshes (18-7 mm): "
       "peak grip force, crack area and angle, fragments, dissipation per unit area vs G_c",
       checks=[Check("completed", 1.0, "every run reaches its end (the stop rule or the duration)", op=">="),
+              Check("grip_force_measure_rel", 0.01,
+                    "the study's grip force (ledger constraint work / (dt (v_R - v_L)), the mean of the two grips) "
+                    "against minus the internal forces on the right grip's nodes at 15 ms: equal but for the "
+                    "one-step lag (O(dt / t) ~ 1e-3) and the difference of the two grips' pulls, which the "
+                    "quasi-static loading keeps near 1e-3 (measured 1.1e-3 at h = 18 mm)"),
               Check("peak_force_spread", 0.05,
                     "the fracture-energy issue's target: (max - min) / mean of the four meshes' peak grip forces "
                     "within 5 %; a converged cohesive model leaves the discretisation error of the elastic "
@@ -90,10 +95,15 @@ def notched_plate_convergence(ctx: Context) -> Outcome:
 
     mat = load_scene(study.SCENE).data["material_object"]
     lefm = study.lefm_estimate(mat.young, mat.poisson, study.G_C, mat.fracture_stress)
+    fc = study.clamped_geometry_factor()
+    lefm_clamped = study.lefm_estimate(mat.young, mat.poisson, study.G_C, mat.fracture_stress, f=fc["f"],
+                                       f_source="this plate with clamped grips, 2D plane stress compliance "
+                                                "(verification/references/sent_compliance.py)")
     peaks = np.array([r["peak_force"] for r in rows])
     g = np.array([r["cohesive_dissipation_per_area"] for r in rows])
     measured = {
         "completed": float(all(r["completed"] for r in rows)),
+        "grip_force_measure_rel": max(r["ledger_vs_internal_rel"] for r in rows),
         "peak_force_spread": float((peaks.max() - peaks.min()) / peaks.mean()),
         "peak_force_finest_diff": float(abs(peaks[-2] - peaks[-1]) / peaks[-1]),
         "crack_area_ratio_min": min(r["crack_area_over_ligament"] for r in rows),
@@ -107,6 +117,8 @@ def notched_plate_convergence(ctx: Context) -> Outcome:
         "balance_over_dissipation": max(r["balance_over_dissipation"] for r in rows),
     }
     details = {"cohesive": COHESIVE, "averaging_radius": AVERAGING_RADIUS, "lefm": lefm,
+               "lefm_clamped": lefm_clamped, "clamped_compliance": fc,
                "peak_over_lefm_plane_stress": (peaks / lefm["plane_stress"]["peak_force"]).tolist(),
+               "peak_over_lefm_clamped_plane_stress": (peaks / lefm_clamped["plane_stress"]["peak_force"]).tolist(),
                "levels": rows}
-    return Outcome(measured=measured, details=details, figure=_figure(rows, lefm))
+    return Outcome(measured=measured, details=details, figure=_figure(rows, lefm, lefm_clamped))

@@ -64,6 +64,7 @@ from ductile.scene import build_simulation, load_scene
 from ..common import MESHES
 
 __all__ = ["SCENE", "GEO", "LEVELS", "PLATE", "G_C", "tada_f", "brown_srawley_f", "lefm_estimate",
+           "clamped_geometry_factor",
            "run_level", "run_series", "face_angles"]
 
 #: the scene (``ductile_verification/validation/sent.toml`` in a wheel)
@@ -121,7 +122,8 @@ def brown_srawley_f(alpha: float) -> float:
 
 
 def lefm_estimate(young: float, poisson: float, fracture_energy: float, fracture_stress: float,
-                  plate: dict[str, float] | None = None) -> dict[str, Any]:
+                  plate: dict[str, float] | None = None, f: float | None = None,
+                  f_source: str | None = None) -> dict[str, Any]:
     """LEFM peak load of the notched plate: ``P = K_Ic B W / (sqrt(pi a) f(a/W))``, ``K_Ic = sqrt(E' G_c)``.
 
     Parameters
@@ -134,6 +136,9 @@ def lefm_estimate(young: float, poisson: float, fracture_energy: float, fracture
         Cohesive strength ``sigma_c`` [Pa] (for the cohesive zone length).
     plate : dict, optional
         ``W``, ``B``, ``a`` [m] (default :data:`PLATE`).
+    f, f_source : float and str, optional
+        Another geometry factor and where it comes from (default: Tada's, :func:`tada_f`), e.g. that of
+        the clamped plate from :func:`clamped_geometry_factor`.
 
     Returns
     -------
@@ -147,10 +152,12 @@ def lefm_estimate(young: float, poisson: float, fracture_energy: float, fracture
     """
     p = dict(PLATE if plate is None else plate)
     alpha = p["a"] / p["W"]
-    f = tada_f(alpha)
+    if f is None:
+        f = tada_f(alpha)
+        f_source = ("Tada 1973 (Tada, Paris & Irwin handbook, 3rd ed. 2000), remote tension, ends free to rotate; "
+                    "clamped grips lower f and raise the peak load")
     out: dict[str, Any] = {"a_over_W": alpha, "f": f, "f_brown_srawley": brown_srawley_f(alpha),
-                           "f_source": "Tada 1973 (Tada, Paris & Irwin handbook, 3rd ed. 2000), remote tension, "
-                                       "ends free to rotate; clamped grips lower f and raise the peak load"}
+                           "f_source": f_source}
     for name, e_prime in (("plane_stress", young), ("plane_strain", young / (1 - poisson**2))):
         k_ic = math.sqrt(e_prime * fracture_energy)
         l_cz = e_prime * fracture_energy / fracture_stress**2
@@ -158,6 +165,18 @@ def lefm_estimate(young: float, poisson: float, fracture_energy: float, fracture
                      "peak_force": k_ic * p["B"] * p["W"] / (math.sqrt(math.pi * p["a"]) * f),
                      "cohesive_zone": l_cz, "cohesive_zone_over_ligament": l_cz / (p["W"] - p["a"])}
     return out
+
+
+def clamped_geometry_factor(slot: float = 0.002) -> dict[str, float]:
+    """``f`` of this plate with its clamped grips, 2D plane stress, from the compliance with scikit-fem.
+
+    :func:`verification.references.sent_compliance.geometry_factor` (P2 triangles, Irwin-Kies); the
+    plate's own slot width by default. A few seconds of one core (3 solves of about 30 000 unknowns).
+    """
+    from ..references.sent_compliance import geometry_factor
+
+    return geometry_factor(PLATE["a"], "clamped", length=PLATE["L"], width=PLATE["W"], thickness=PLATE["B"],
+                           slot=slot)
 
 
 def face_angles(points: np.ndarray, tri: np.ndarray, axis: np.ndarray = AXIS) -> tuple[np.ndarray, np.ndarray]:
@@ -238,8 +257,10 @@ def _separated(sim) -> bool:
     return not np.intersect1d(fid[left], fid[right]).size
 
 
-def _advance(sim, hook: _GripForce, stop_after: float) -> tuple[str, float, float]:
-    """Step until the scene's duration or ``stop_after`` past the separation of the grips.
+def _advance(sim, hook: _GripForce, stop_after: float, after_first_crack: float | None = None
+             ) -> tuple[str, float, float]:
+    """Step until the scene's duration, ``stop_after`` past the separation of the grips or
+    ``after_first_crack`` past the first split (when given).
 
     Returns the error (or ''), the relative difference of the ledger's grip force from the internal
     forces on the right grip (once, after the ramp) and the time the grips separated (NaN: never).
@@ -254,6 +275,8 @@ def _advance(sim, hook: _GripForce, stop_after: float) -> tuple[str, float, floa
                 n_events = len(sim.model.events)
                 t_sep = sim.state.t if _separated(sim) else math.nan
             if sim.state.t - t_sep >= stop_after:
+                break
+            if after_first_crack is not None and hook.first and sim.state.t - hook.first["t"] >= after_first_crack:
                 break
     except Exception as e:  # reported: the run's row carries the message, the case fails on "completed"
         return f"{type(e).__name__}: {e}", check, t_sep
@@ -290,17 +313,20 @@ def _measure(sim, hook: _GripForce) -> dict[str, Any]:
 
 def run_level(h: float, criterion: str = "stress", cohesive: bool = False, fracture_energy: float = G_C,
               toughness: float | None = None, averaging_radius: float | None = None,
-              backend: str | None = None, history_every: int = 20) -> dict[str, Any]:
+              backend: str | None = None, history_every: int = 20,
+              after_first_crack: float | None = None) -> dict[str, Any]:
     """One run of the scene on the mesh of size ``h``; the figures of the module docstring.
 
     ``history_every``: keep every that many steps of the force history (``history``: t, grip opening, force).
+    ``after_first_crack``: end the run this long [s] after the first split (an onset-and-peak run: its crack
+    and fragment figures are those of that moment, ``truncated`` true).
     """
     sim = build(h, criterion, cohesive, fracture_energy, toughness, averaging_radius, backend)
     hook = _GripForce(sim)
     sim.hooks.append(hook)
     n0, dt0 = int(sim.state.n_elements), float(sim.dt)
     t0, load0 = time.perf_counter(), os.getloadavg()[0]
-    error, check, t_sep = _advance(sim, hook, STOP_AFTER_COHESIVE if cohesive else STOP_AFTER)
+    error, check, t_sep = _advance(sim, hook, STOP_AFTER_COHESIVE if cohesive else STOP_AFTER, after_first_crack)
     wall = time.perf_counter() - t0
     row: dict[str, Any] = {"h": h, "criterion": criterion, "cohesive": cohesive, "elements": n0, "dt0": dt0,
                            "first_crack_force": hook.first.get("force", math.nan), "first_crack": hook.first,
@@ -308,14 +334,16 @@ def run_level(h: float, criterion: str = "stress", cohesive: bool = False, fract
                            "t_end": float(sim.state.t), "steps": int(sim.state.step), "wall_s": wall,
                            "ms_per_step": 1e3 * wall / max(1, sim.state.step),
                            "load_average": [load0, os.getloadavg()[0]], "backend": sim.backend,
-                           "completed": not error, "error": error}
+                           "completed": not error, "error": error,
+                           "truncated": after_first_crack is not None}
     row["history"] = [list(r) for r in hook.rows[::history_every]]
     return row
 
 
 def run_series(levels=LEVELS, criterion: str = "stress", cohesive: bool = False, fracture_energy: float = G_C,
                toughness: float | None = None, averaging_radius: float | None = None,
-               backend: str | None = None, out=None) -> list[dict[str, Any]]:
+               backend: str | None = None, out=None, after_first_crack: float | None = None
+               ) -> list[dict[str, Any]]:
     """:func:`run_level` on each mesh size in turn (a plain loop: each run uses one core).
 
     ``toughness=None`` with criterion ``"force"``: the eigenvalue of the first split of a stress run on
@@ -326,7 +354,8 @@ def run_series(levels=LEVELS, criterion: str = "stress", cohesive: bool = False,
         toughness = run_level(max(levels), "stress", backend=backend)["first_crack"]["eigenvalue"]
     rows = []
     for h in levels:
-        rows.append(run_level(h, criterion, cohesive, fracture_energy, toughness, averaging_radius, backend))
+        rows.append(run_level(h, criterion, cohesive, fracture_energy, toughness, averaging_radius, backend,
+                              after_first_crack=after_first_crack))
         if out is not None:
             out(rows[-1])
     return rows
@@ -340,6 +369,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--toughness", type=float, default=None, help="criterion force: toughness [N]")
     ap.add_argument("--averaging-radius", type=float, default=None)
     ap.add_argument("--backend", default=None)
+    ap.add_argument("--after-first-crack", type=float, default=None,
+                    help="end each run this long [s] after its first split (onset and peak only)")
     ap.add_argument("-o", "--out", default=None)
     args = ap.parse_args(argv)
     sc = load_scene(SCENE)
@@ -348,7 +379,7 @@ def main(argv: list[str] | None = None) -> int:
     print(json.dumps({"lefm": lefm}), flush=True)
     rows = run_series(args.h, args.criterion, args.cohesive, G_C, args.toughness, args.averaging_radius,
                       args.backend, out=lambda r: print(json.dumps({k: v for k, v in r.items() if k != "history"}),
-                                                        flush=True))
+                                                        flush=True), after_first_crack=args.after_first_crack)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             json.dump({"lefm": lefm, "levels": rows}, fh, indent=1)
