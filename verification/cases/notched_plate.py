@@ -61,32 +61,32 @@ def _figure(rows: list[dict], lefm: dict, lefm_clamped: dict):
                     "one-step lag (O(dt / t) ~ 1e-3) and the difference of the two grips' pulls, which the "
                     "quasi-static loading keeps near 1e-3 (measured 1.1e-3 at h = 18 mm)"),
               Check("peak_force_spread", 0.05,
-                    "the fracture-energy issue's target: (max - min) / mean of the four meshes' peak grip forces "
+                    "the fracture-energy model's mode-I target: (max - min) / mean of the four meshes' peak grip forces "
                     "within 5 %; a converged cohesive model leaves the discretisation error of the elastic "
                     "field (P1, h <= 18 mm against a 55 mm cohesive zone), a few per cent"),
               Check("peak_force_finest_diff", 0.02,
-                    "the issue's target: |P(10 mm) - P(7 mm)| / P(7 mm) within 2 % (the error falls with h)"),
+                    "the mode-I target: |P(10 mm) - P(7 mm)| / P(7 mm) within 2 % (the error falls with h)"),
               Check("crack_area_ratio_min", 0.95,
-                    "the issue's target: crack area (one side) / ligament 2e-3 m^2 at least 0.95 on every mesh "
+                    "the mode-I target: crack area (one side) / ligament 2e-3 m^2 at least 0.95 on every mesh "
                     "(the crack crosses the ligament)", op=">="),
               Check("crack_area_ratio_max", 1.10,
-                    "the issue's target: at most 1.10 on every mesh (one plane: a zigzag of faces over "
+                    "the mode-I target: at most 1.10 on every mesh (one plane: a zigzag of faces over "
                     "tetrahedra adds up to about 10 %, no branches or chips)"),
               Check("mean_angle_max_deg", 5.0,
-                    "the issue's target: area-weighted mean angle between crack normals and the load axis at "
+                    "the mode-I target: area-weighted mean angle between crack normals and the load axis at "
                     "most 5 degrees on every mesh (mode I)"),
               Check("within_15_deg_min", 0.90,
-                    "the issue's target: at least 90 % of the crack area within 15 degrees of mode I on every "
+                    "the mode-I target: at least 90 % of the crack area within 15 degrees of mode I on every "
                     "mesh", op=">="),
               Check("large_fragments_off_by", 0.0,
-                    "the issue's target: exactly 2 fragments above 1 % of the volume on every mesh (max over "
+                    "the mode-I target: exactly 2 fragments above 1 % of the volume on every mesh (max over "
                     "meshes of |count - 2|)"),
-              Check("fragments_max", 3.0, "the issue's target: at most 3 fragments in all on every mesh"),
+              Check("fragments_max", 3.0, "the mode-I target: at most 3 fragments in all on every mesh"),
               Check("cohesive_dissipation_rel_err", 0.05,
-                    "the issue's target: cohesive dissipation per unit crack area equal to G_c within 5 % "
+                    "the mode-I target: cohesive dissipation per unit crack area equal to G_c within 5 % "
                     "(worst mesh; faces not fully open at the end dissipate less); NaN without cohesive faces"),
               Check("balance_over_dissipation", 0.01,
-                    "the issue's target: |energy balance| within 1 % of the dissipated energy (worst mesh; the "
+                    "the mode-I target: |energy balance| within 1 % of the dissipated energy (worst mesh; the "
                     "ledger's balance is an O(dt) quadrature error)"),
               ], quick=False)
 def notched_plate_convergence(ctx: Context) -> Outcome:

@@ -75,7 +75,7 @@ GEO = MESHES / "notched_plate.geo"
 LEVELS = (0.018, 0.013, 0.01, 0.007)
 #: length between the grips, width W, thickness B, notch depth a [m] (notched_plate.geo)
 PLATE = {"L": 0.24, "W": 0.1, "B": 0.04, "a": 0.05}
-#: fracture energy of the cohesive runs [J/m^2] (the fracture-energy issue's mode-I study)
+#: fracture energy of the cohesive runs [J/m^2] (the fracture-energy model's mode-I study)
 G_C = 100.0
 #: load axis (the grips pull along x; mode I has crack normals along it)
 AXIS = np.array([1.0, 0.0, 0.0])
@@ -347,7 +347,7 @@ def run_series(levels=LEVELS, criterion: str = "stress", cohesive: bool = False,
     """:func:`run_level` on each mesh size in turn (a plain loop: each run uses one core).
 
     ``toughness=None`` with criterion ``"force"``: the eigenvalue of the first split of a stress run on
-    the coarsest mesh (the same first crack there, as in the fracture-energy issue's table).
+    the coarsest mesh (the same first crack there, as in the first measurement of this study on another plate).
     ``out``: a callable given each row as it is done (e.g. print).
     """
     if criterion == "force" and toughness is None:
