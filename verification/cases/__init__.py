@@ -17,4 +17,5 @@ from . import fracture_stress  # noqa: F401
 from . import averaging  # noqa: F401
 from . import cohesive  # noqa: F401
 from . import validation  # noqa: F401
+from . import notched_plate  # noqa: F401
 from . import architecture  # noqa: F401
