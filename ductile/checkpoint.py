@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["RunPlan", "save", "restore", "load", "atomic_path"]
 
 
@@ -239,11 +241,11 @@ def restore(sim, path) -> None:
     st = path if isinstance(path, State) else load_state(path)
     missing = [c._mask_name for c in sim.conditions if c._mask_name not in st.mask_names]
     if missing:
-        raise ValueError(f"{path}: saved state lacks the node sets {missing} of this simulation")
+        raise InputError(f"{path}: saved state lacks the node sets {missing} of this simulation")
     ex = getattr(st, "extra", {})
     fractured = (st.n_nodes, st.n_elements) != (sim.state.n_nodes, sim.state.n_elements)
     if sim.model is not None and fractured and "model:origin" not in ex:
-        raise ValueError(f"{path}: a fractured state saved without its fracture model (an older file) "
+        raise InputError(f"{path}: a fractured state saved without its fracture model (an older file) "
                          f"cannot be continued")
     if "sim:mass" in ex:
         st._nodes.get("mass")[...] = ex["sim:mass"]

@@ -33,6 +33,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .errors import LoadError
 from . import element as el
 from .params import ContactParams
 
@@ -42,7 +43,7 @@ __all__ = ["HalfSpace", "Sphere", "area_vectors", "contact_forces", "contact_tim
 def _vec(value, what: str) -> np.ndarray:
     a = np.asarray(value, dtype=float)
     if a.shape != (3,) or not np.isfinite(a).all():
-        raise ValueError(f"{what} must be three finite numbers, got {value!r}")
+        raise LoadError(f"{what} must be three finite numbers, got {value!r}")
     return a
 
 
@@ -79,7 +80,7 @@ class HalfSpace:
         self._p = _vec(self.point, "plane point")
         n = _vec(self.normal, "plane normal")
         if not np.linalg.norm(n) > 0:
-            raise ValueError("plane normal must be non-zero")
+            raise LoadError("plane normal must be non-zero")
         self._n = n / np.linalg.norm(n)
         _check_law(self.stiffness, self.damping, self.friction)
 
@@ -118,13 +119,13 @@ class Sphere:
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.radius) and self.radius > 0):
-            raise ValueError(f"sphere radius must be > 0, got {self.radius}")
+            raise LoadError(f"sphere radius must be > 0, got {self.radius}")
         self._c0 = _vec(self.center, "sphere center")
         self._v0 = _vec(self.velocity, "sphere velocity")
         if self.path is not None:
             p = np.asarray(self.path, dtype=float)
             if p.ndim != 2 or p.shape[1] != 4 or len(p) < 2 or not np.all(np.diff(p[:, 0]) > 0):
-                raise ValueError("sphere path must be rows [t, x, y, z] with increasing t (at least two)")
+                raise LoadError("sphere path must be rows [t, x, y, z] with increasing t (at least two)")
             self._path = p
         _check_law(self.stiffness, self.damping, self.friction)
 

@@ -24,6 +24,7 @@ import math
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from .errors import InputError
 from .backends.numpy_driver import eigh as _eigh
 from .backends.numpy_driver import largest_eigenvalues as _lmax
 from .backends.numpy_driver import max_abs
@@ -496,7 +497,7 @@ def separation_tensors(
     elif tets is not None:
         op = NodeScatter(tets, n_nodes)
     else:
-        raise ValueError("separation_tensors needs the connectivity or a scatter operator")
+        raise InputError("separation_tensors needs the connectivity or a scatter operator")
     m_minus, m_plus = outer_over_norm(op(f_minus), atol), outer_over_norm(op(f_plus), atol)
     sum_plus, sum_minus = op(outer_over_norm(f_plus, atol)), op(outer_over_norm(f_minus, atol))
     zeta = np.empty((op.n_nodes, 3, 3))

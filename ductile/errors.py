@@ -4,23 +4,38 @@ Every error the library raises on purpose derives from :class:`DuctileError`,
 so a caller can catch the library's errors without catching its bugs. Errors
 about input also derive from :class:`ValueError` (the input has the wrong
 value), errors about numbers that stopped being finite from
-:class:`FloatingPointError`. Each message names where: the file, line and
+:class:`FloatingPointError`; a class that replaced a built-in one keeps it
+as a second base (:class:`UnknownNameError` is a :class:`KeyError`,
+:class:`MissingFileError` a :class:`FileNotFoundError`), so code that caught
+the built-in type still catches it. ``tests/test_errors_rule.py`` refuses a
+``raise`` of a bare built-in exception class anywhere else in ``ductile``. Each message names where: the file, line and
 key of a scene; the JSON path of an oracle input; the element, node and step
 of a simulation.
 
 =================================  =================================================
 class                              raised when
 =================================  =================================================
-:class:`InputError`                any bad input (base of the next seven)
+:class:`InputError`                any bad input (base of the next ten); also a library
+                                   call's argument refused (its name and value)
 :class:`MeshError`                 a mesh is refused (ids of the offending entities)
 :class:`SceneError`                a scene file is refused (file, line, key)
 :class:`SweepError`                a sweep file is refused (file, line, key; a SceneError)
 :class:`OracleInputError`          an oracle input is refused (JSON path)
+:class:`SchemaError`               a JSON schema uses what the validator lacks (schema path)
 :class:`ParamError`                a run parameter is refused (table and key)
+:class:`MaterialError`             a material is refused (field, JSON key)
+:class:`LoadError`                 a load, condition, node selection or obstacle is refused
 :class:`ConditionConflictError`    two kinematic conditions prescribe one node component
+:class:`ElementError`              an element or a node's star has degenerate, inverted or
+                                   non-finite geometry (names it)
+:class:`UnknownNameError`          a name is not where it is looked up (a KeyError: preset,
+                                   node set, dotted key, summary key)
+:class:`MissingFileError`          a named file does not exist (a FileNotFoundError; path)
 :class:`CommandError`              a command-line request cannot be carried out
 :class:`DirectoryLockedError`      another process writes the directory (a CommandError;
                                    names the directory and the holder's pid)
+:class:`DirectoryExistsError`      an output directory holds what the request would
+                                   overwrite (a CommandError and a FileExistsError)
 :class:`NonFiniteError`            a NaN or infinity appeared (element, step)
 :class:`SimulationError`           a run cannot go on (NaN, inverted element)
 :class:`TopologyError`             incremental topology disagrees with a rebuild
@@ -47,10 +62,17 @@ __all__ = [
     "SceneError",
     "SweepError",
     "OracleInputError",
+    "SchemaError",
     "ParamError",
+    "MaterialError",
+    "LoadError",
     "ConditionConflictError",
+    "ElementError",
+    "UnknownNameError",
+    "MissingFileError",
     "CommandError",
     "DirectoryLockedError",
+    "DirectoryExistsError",
     "NonFiniteError",
     "SimulationError",
     "TopologyError",
@@ -86,6 +108,10 @@ class OracleInputError(InputError):
     """Bad oracle input; the message says what is wrong and where (JSON path)."""
 
 
+class SchemaError(InputError):
+    """A JSON schema uses a keyword or type the built-in validator does not implement (its path in the schema)."""
+
+
 class ParamError(InputError):
     """A parameter value is refused.
 
@@ -103,6 +129,14 @@ class ParamError(InputError):
         self.reason = reason
 
 
+class MaterialError(InputError):
+    """A material is refused: a field's value or a key of its JSON form (the message names the field)."""
+
+
+class LoadError(InputError):
+    """A load, boundary condition, node selection or contact obstacle is refused (the message names the field)."""
+
+
 class ConditionConflictError(InputError):
     """Two kinematic conditions prescribe the same component of the same node.
 
@@ -116,6 +150,29 @@ class ConditionConflictError(InputError):
         super().__init__(message)
         self.first = first
         self.second = second
+
+
+class ElementError(DuctileError, ValueError):
+    """An element, or the star of a node, has degenerate, inverted or non-finite geometry.
+
+    The message names the element (or node) and the numbers that condemn it. Raised where the geometry
+    is needed (the stable step, a node split), at the start of a run or in one.
+    """
+
+
+class UnknownNameError(DuctileError, KeyError):
+    """A name is not in the table it is looked up in: a material preset, a node set, a dotted scene key.
+
+    A :class:`KeyError`, so code that looks names up mapping-style keeps catching it; unlike a plain
+    ``KeyError`` its text is the message itself, without quotes.
+    """
+
+    def __str__(self) -> str:
+        return Exception.__str__(self)
+
+
+class MissingFileError(DuctileError, FileNotFoundError):
+    """A file the caller named (scene, mesh, geometry, sweep, results table) does not exist; the message names it."""
 
 
 class CommandError(DuctileError):
@@ -137,6 +194,13 @@ class DirectoryLockedError(CommandError):
         super().__init__(message)
         self.path = None if path is None else str(path)
         self.pid = pid
+
+
+class DirectoryExistsError(CommandError, FileExistsError):
+    """An output directory holds what the request would overwrite: a file, a run or a sweep.
+
+    The message names the directory and the option that settles it (``-o``, ``--overwrite``, ``--resume``).
+    """
 
 
 class NonFiniteError(DuctileError, FloatingPointError):

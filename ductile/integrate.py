@@ -64,6 +64,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .errors import ElementError, InputError
 from . import element as el
 from . import energy as en
 from .backends import numpy_driver as nd
@@ -210,10 +211,10 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
         and ``B``).
     """
     if not (0 < safety <= 1):
-        raise ValueError(f"safety factor must lie in (0, 1], got {safety}")
+        raise InputError(f"safety factor must lie in (0, 1], got {safety}")
     if terms is None:
         if x is None:
-            raise ValueError("stable_time_step needs the element positions x or their terms")
+            raise InputError("stable_time_step needs the element positions x or their terms")
         x = np.asarray(x)
         if len(x):
             with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # such an element is refused below
@@ -221,7 +222,7 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
                                                  viscosity=viscosity), h=el.min_heights(x))
     missing = [] if terms is None else [k for k in ("g", "stretch", "omega2", "c", "dt", "h") if k not in terms]
     if missing:
-        raise ValueError(f"stable_time_step: terms lack {missing} (element_step_bounds' terms and the heights 'h')")
+        raise InputError(f"stable_time_step: terms lack {missing} (element_step_bounds' terms and the heights 'h')")
     if terms is None or len(terms["dt"]) == 0:
         return float(safety * contact_dt), {"element": math.inf, "contact": safety * contact_dt,
                                             "limiting": "contact", "limiting_element": -1, "limiting_node": -1,
@@ -231,7 +232,7 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
     bad = ~(dt_e > 0) | ~np.isfinite(b["omega2"])
     if bad.any():
         e = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"element {e} has no finite stable step (g = {b['g'][e]:.3g} 1/m^2, |F|^2 = "
+        raise ElementError(f"element {e} has no finite stable step (g = {b['g'][e]:.3g} 1/m^2, |F|^2 = "
                          f"{b['stretch'][e]:.3g}): degenerate, inverted or non-finite element")
     if tets is None:
         e, node, bound = int(np.argmin(dt_e)), -1, float(dt_e.min())
@@ -240,7 +241,7 @@ def stable_time_step(x: np.ndarray | None, material: Material, *, B: np.ndarray 
             vol = 1.0 / (6.0 * np.abs(np.linalg.det(B[:, 1:, :])))
         elif vol is None:
             if x is None:
-                raise ValueError("stable_time_step with terms needs vol or B")
+                raise InputError("stable_time_step with terms needs vol or B")
             vol = np.abs(el.signed_volumes(x))
         dt_n, _, _ = nodal_step_bounds(b, tets, material.density * np.asarray(vol) / 4.0)
         node = int(np.argmin(dt_n))

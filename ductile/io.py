@@ -19,7 +19,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .errors import MixedMeshWarning
+from .errors import InputError, MissingFileError, MixedMeshWarning
 from .mesh import MeshError, TetMesh
 
 __all__ = ["read_mesh", "mesh_format", "write_mesh", "write_vtu", "write_pvd", "to_jsonable", "MixedMeshWarning"]
@@ -66,7 +66,7 @@ def read_mesh(path: str | os.PathLike) -> TetMesh:
 
     Raises
     ------
-    FileNotFoundError
+    MissingFileError
         No such file.
     MeshError
         The path is a directory, the extension is unknown, the file cannot be
@@ -78,7 +78,7 @@ def read_mesh(path: str | os.PathLike) -> TetMesh:
     if path.is_dir():
         raise MeshError(f"{path} is a directory, not a mesh file")
     if not path.is_file():
-        raise FileNotFoundError(f"no such mesh file: {path}")
+        raise MissingFileError(f"no such mesh file: {path}")
     m = _meshio_read(path, mesh_format(path))
     blocks = [c.data for c in m.cells if c.type == "tetra"]
     if not blocks:
@@ -193,11 +193,11 @@ def write_vtu(path: str | os.PathLike, points: np.ndarray, tets: np.ndarray,
     for k, v in (cell_data or {}).items():
         v = np.asarray(v)
         if v.shape[0] != m:
-            raise ValueError(f"cell field '{k}' has {v.shape[0]} rows for {m} elements")
+            raise InputError(f"cell field '{k}' has {v.shape[0]} rows for {m} elements")
         cdata[k] = [v.reshape(m, -1) if v.ndim > 2 else v]
     for k, v in pdata.items():
         if v.shape[0] != len(points):
-            raise ValueError(f"point field '{k}' has {v.shape[0]} rows for {len(points)} nodes")
+            raise InputError(f"point field '{k}' has {v.shape[0]} rows for {len(points)} nodes")
         if v.ndim > 2:
             pdata[k] = v.reshape(len(points), -1)
     path = Path(path)
@@ -222,7 +222,7 @@ def write_pvd(path: str | os.PathLike, files: Sequence[str | os.PathLike], times
     """
     path = Path(path)
     if len(files) != len(times):
-        raise ValueError("files and times must have the same length")
+        raise InputError("files and times must have the same length")
     rows = []
     for f, t in zip(files, times):
         rel = os.path.relpath(Path(f), path.parent)

@@ -42,6 +42,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .errors import LoadError
 from . import element as el
 from .mesh import boundary_faces
 
@@ -91,10 +92,10 @@ def select(selection: Selection, state) -> np.ndarray:
 
     Raises
     ------
-    KeyError
-        For an unknown group name (the message lists the known ones).
-    ValueError
-        When the selection picks no node.
+    UnknownNameError
+        For an unknown group name (the message lists the known ones; a KeyError).
+    LoadError
+        When the selection picks no node, or is not a selection.
     """
     X = state.rest
     if isinstance(selection, Group):
@@ -106,13 +107,13 @@ def select(selection: Selection, state) -> np.ndarray:
     elif isinstance(selection, PlaneSide):
         n = np.asarray(selection.normal, float)
         if not np.linalg.norm(n) > 0:
-            raise ValueError("plane normal must be non-zero")
+            raise LoadError("plane normal must be non-zero")
         n = n / np.linalg.norm(n)
         mask = (X - np.asarray(selection.point, float)) @ n >= -selection.tol
     else:
-        raise TypeError(f"not a selection: {selection!r}")
+        raise LoadError(f"not a selection: {selection!r}")
     if not mask.any():
-        raise ValueError(f"selection {selection} picks no node")
+        raise LoadError(f"selection {selection} picks no node")
     return mask
 
 
@@ -123,10 +124,10 @@ def components_mask(components: Sequence[str] | str | None) -> np.ndarray:
     out = np.zeros(3, dtype=bool)
     for c in components:
         if c not in _AXES:
-            raise ValueError(f"component must be one of x, y, z, got {c!r}")
+            raise LoadError(f"component must be one of x, y, z, got {c!r}")
         out[_AXES[c]] = True
     if not out.any():
-        raise ValueError("components must name at least one of x, y, z")
+        raise LoadError("components must name at least one of x, y, z")
     return out
 
 
@@ -162,7 +163,7 @@ class Condition:
 def _vec(value: Sequence[float] | float | np.ndarray, what: str) -> np.ndarray:
     a = np.asarray(value, dtype=float)
     if a.shape != (3,) or not np.isfinite(a).all():
-        raise ValueError(f"{what} must be three finite numbers, got {value!r}")
+        raise LoadError(f"{what} must be three finite numbers, got {value!r}")
     return a
 
 
@@ -210,7 +211,7 @@ class PrescribedVelocity(Condition):
     def __post_init__(self) -> None:
         self._value = _vec(self.value, "velocity value")
         if not (self.ramp_time >= 0):
-            raise ValueError("ramp_time must be >= 0")
+            raise LoadError("ramp_time must be >= 0")
 
     def velocity(self, t: float) -> np.ndarray:
         """Prescribed velocity at time ``t``."""
@@ -250,9 +251,9 @@ class PrescribedDisplacement(Condition):
     def __post_init__(self) -> None:
         self._value = _vec(self.value, "displacement value")
         if self.ramp_time < 0 or self.frequency < 0:
-            raise ValueError("ramp_time and frequency must be >= 0")
+            raise LoadError("ramp_time and frequency must be >= 0")
         if self.ramp_time > 0 and self.frequency > 0:
-            raise ValueError("give ramp_time or frequency, not both")
+            raise LoadError("give ramp_time or frequency, not both")
 
     def displacement(self, t: float) -> np.ndarray:
         """Prescribed displacement at time ``t``."""
@@ -338,17 +339,17 @@ class PrescribedRotation(Condition):
     def __post_init__(self) -> None:
         a = _vec(self.axis, "rotation axis")
         if not np.linalg.norm(a) > 0:
-            raise ValueError("rotation axis must be non-zero")
+            raise LoadError("rotation axis must be non-zero")
         self._axis = a / np.linalg.norm(a)
         self._point = _vec(self.point, "rotation point")
         given = [k for k in ("angular_velocity", "angle", "function") if getattr(self, k) is not None]
         if len(given) != 1:
-            raise ValueError(f"give exactly one of angular_velocity, angle, function (got {given or 'none'})")
+            raise LoadError(f"give exactly one of angular_velocity, angle, function (got {given or 'none'})")
         for k in ("angular_velocity", "angle"):
             if getattr(self, k) is not None and not math.isfinite(getattr(self, k)):
-                raise ValueError(f"{k} must be finite, got {getattr(self, k)!r}")
+                raise LoadError(f"{k} must be finite, got {getattr(self, k)!r}")
         if not (self.ramp_time >= 0 and math.isfinite(self.ramp_time)):
-            raise ValueError(f"ramp_time must be finite and >= 0, got {self.ramp_time!r}")
+            raise LoadError(f"ramp_time must be finite and >= 0, got {self.ramp_time!r}")
 
     def theta(self, t: float) -> float:
         """Rotation angle [rad] at time ``t``."""
@@ -404,9 +405,9 @@ class InitialVelocity(Condition):
         if self.sine is not None:
             bad = set(self.sine) - {"axis", "wavenumber", "origin"}
             if bad:
-                raise ValueError(f"sine: unknown key '{sorted(bad)[0]}' (allowed: axis, wavenumber, origin)")
+                raise LoadError(f"sine: unknown key '{sorted(bad)[0]}' (allowed: axis, wavenumber, origin)")
             if self.sine.get("axis", "x") not in _AXES:
-                raise ValueError("sine.axis must be x, y or z")
+                raise LoadError("sine.axis must be x, y or z")
             float(self.sine.get("wavenumber", 0.0))
 
     def apply(self, state) -> None:

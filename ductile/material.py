@@ -17,6 +17,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .errors import MaterialError, UnknownNameError
+
 __all__ = [
     "Material",
     "PRESETS",
@@ -37,7 +39,7 @@ _JSON_NAMES = {"lam": "lambda"}
 def lame_from_young(E: float, nu: float) -> tuple[float, float]:
     """Lame constants ``(lam, mu)`` from Young's modulus and Poisson's ratio."""
     if not (-1.0 < nu < 0.5):
-        raise ValueError(f"Poisson's ratio must lie in (-1, 0.5), got {nu}")
+        raise MaterialError(f"Poisson's ratio must lie in (-1, 0.5), got {nu}")
     lam = E * nu / ((1 + nu) * (1 - 2 * nu))
     mu = E / (2 * (1 + nu))
     return lam, mu
@@ -75,7 +77,7 @@ def plastic_limit_from_elongation(elongation: float) -> float:
         gamma2 on the doubled strain of the papers' convention.
     """
     if not elongation >= 0:
-        raise ValueError(f"elongation must be >= 0, got {elongation}")
+        raise MaterialError(f"elongation must be >= 0, got {elongation}")
     return math.sqrt(6.0) / 2.0 * ((1.0 + elongation) ** 2 - 1.0)
 
 
@@ -130,24 +132,24 @@ class Material:
         for f in _FIELDS:
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ValueError(f"material field '{_JSON_NAMES.get(f, f)}' must be a number, got {v!r}")
+                raise MaterialError(f"material field '{_JSON_NAMES.get(f, f)}' must be a number, got {v!r}")
             v = float(v)
             if math.isnan(v):
-                raise ValueError(f"material field '{_JSON_NAMES.get(f, f)}' is NaN")
+                raise MaterialError(f"material field '{_JSON_NAMES.get(f, f)}' is NaN")
             if v < 0:
-                raise ValueError(f"material field '{_JSON_NAMES.get(f, f)}' must be >= 0, got {v}")
+                raise MaterialError(f"material field '{_JSON_NAMES.get(f, f)}' must be >= 0, got {v}")
             if math.isinf(v) and f not in _INF_OK:
-                raise ValueError(f"material field '{_JSON_NAMES.get(f, f)}' must be finite")
+                raise MaterialError(f"material field '{_JSON_NAMES.get(f, f)}' must be finite")
             object.__setattr__(self, f, v)
         if self.mu <= 0:
-            raise ValueError(f"material field 'mu' must be > 0, got {self.mu}")
+            raise MaterialError(f"material field 'mu' must be > 0, got {self.mu}")
         if self.density <= 0:
-            raise ValueError(f"material field 'density' must be > 0, got {self.density}")
+            raise MaterialError(f"material field 'density' must be > 0, got {self.density}")
         with np.errstate(over="ignore"):
             modulus = np.float64(self.lam) + 2.0 * np.float64(self.mu)
             c2 = modulus / np.float64(self.density)
         if not (np.isfinite(c2) and c2 > 0):
-            raise ValueError(f"lambda + 2 mu = {float(modulus):.3g} Pa over density {self.density:.3g} "
+            raise MaterialError(f"lambda + 2 mu = {float(modulus):.3g} Pa over density {self.density:.3g} "
                              f"kg/m^3 gives a wave speed outside the float64 range")
 
     # ---- derived quantities -------------------------------------------------
@@ -203,7 +205,7 @@ class Material:
         ``fracture_stress: null`` mean infinite. Unknown keys are an error.
         """
         if not isinstance(d, Mapping):
-            raise ValueError(f"{where} must be an object")
+            raise MaterialError(f"{where} must be an object")
         rev = {v: k for k, v in _JSON_NAMES.items()}
         kw: dict[str, Any] = {}
         for k, v in d.items():
@@ -212,17 +214,17 @@ class Material:
                 continue
             f = rev.get(k, k)
             if f not in _FIELDS:
-                raise ValueError(f"{where}: unknown key '{k}' (allowed: {', '.join(_JSON_NAMES.get(x, x) for x in _FIELDS)})")
+                raise MaterialError(f"{where}: unknown key '{k}' (allowed: {', '.join(_JSON_NAMES.get(x, x) for x in _FIELDS)})")
             if f in _INF_OK and v is None:
                 v = math.inf
             kw[f] = v
         for req in ("lam", "mu"):
             if req not in kw:
-                raise ValueError(f"{where}: missing key '{_JSON_NAMES.get(req, req)}'")
+                raise MaterialError(f"{where}: missing key '{_JSON_NAMES.get(req, req)}'")
         try:
             return cls(**kw)
         except ValueError as e:
-            raise ValueError(f"{where}: {e}") from None
+            raise MaterialError(f"{where}: {e}") from None
 
     def with_(self, **changes: Any) -> "Material":
         """Copy with some fields changed (validated again)."""
@@ -331,5 +333,5 @@ def preset(name: str, **overrides: Any) -> Material:
     try:
         m = PRESETS[name]
     except KeyError:
-        raise KeyError(f"unknown material preset '{name}' (known: {', '.join(sorted(PRESETS))})") from None
+        raise UnknownNameError(f"unknown material preset '{name}' (known: {', '.join(sorted(PRESETS))})") from None
     return m.with_(**overrides) if overrides else m

@@ -22,7 +22,7 @@ from typing import Any, Iterator, Sequence
 
 import numpy as np
 
-from .errors import CoarseMeshWarning, MeshError
+from .errors import MeshError, MissingFileError, CoarseMeshWarning
 from .mesh import TetMesh
 
 __all__ = ["box", "cylinder", "sphere", "from_geo", "estimate_elements", "element_limit", "MAX_ELEMENTS"]
@@ -104,7 +104,7 @@ def _session(h: float | None) -> Iterator[Any]:
     import gmsh
 
     if h is not None and not (np.isfinite(h) and h > 0):
-        raise ValueError(f"element size h must be a positive number, got {h}")
+        raise MeshError(f"element size h must be a positive number, got {h}")
     # not interruptible: gmsh would otherwise set SIGINT to the default action (kill the
     # process) for good, so Ctrl-C could never reach the run's own interrupt handling
     gmsh.initialize(readConfigFiles=False, interruptible=False)
@@ -130,7 +130,7 @@ def _session(h: float | None) -> Iterator[Any]:
             # failed meshing); make it an expected error so the command line
             # prints one line instead of a traceback.
             if type(e) is Exception:
-                raise ValueError(f"gmsh: {e}") from None
+                raise MeshError(f"gmsh: {e}") from None
             raise
     finally:
         if _busy[0]:  # interrupted while gmsh meshes in its thread: finalizing now could crash it
@@ -187,7 +187,7 @@ def _extract(gmsh, output: str | os.PathLike | None) -> TetMesh:
     _, etags = gmsh.model.mesh.getElementsByType(4)
     etags = np.asarray(etags, dtype=np.int64).reshape(-1, 4)
     if etags.size == 0:
-        raise ValueError("gmsh produced no tetrahedra (is the geometry a closed volume?)")
+        raise MeshError("gmsh produced no tetrahedra (is the geometry a closed volume?)")
     lookup = np.full(tags.max() + 1, -1, dtype=np.int64)
     lookup[tags] = np.arange(len(tags))
     tet_idx = lookup[etags]
@@ -258,9 +258,9 @@ def box(size: Sequence[float], h: float, origin: Sequence[float] = (0.0, 0.0, 0.
     size_ = np.asarray(size, dtype=float)
     origin_ = np.asarray(origin, dtype=float)
     if size_.shape != (3,) or not np.all(np.isfinite(size_) & (size_ > 0)):
-        raise ValueError(f"box size must be three positive numbers (finite), got {size_.tolist()}")
+        raise MeshError(f"box size must be three positive numbers (finite), got {size_.tolist()}")
     if origin_.shape != (3,) or not np.all(np.isfinite(origin_)):
-        raise ValueError(f"box origin must be three finite numbers, got {origin_.tolist()}")
+        raise MeshError(f"box origin must be three finite numbers, got {origin_.tolist()}")
     _check_output(output)
     if isinstance(h, numbers.Real) and math.isfinite(h) and h > 0:  # else _session refuses h
         _warn_if_coarse(size_, float(h))
@@ -296,7 +296,7 @@ def cylinder(radius: float, length: float, h: float, axis: int = 0,
         With node sets ``bottom`` (at 0), ``top`` (at ``length``) and ``side``.
     """
     if not (0 < radius < math.inf and 0 < length < math.inf):
-        raise ValueError(f"cylinder radius and length must be positive (finite), got {radius}, {length}")
+        raise MeshError(f"cylinder radius and length must be positive (finite), got {radius}, {length}")
     _check_output(output)
     _check_estimate(math.pi * radius**2 * length, h, f"a cylinder of radius {radius:g} m and length {length:g} m")
     d = np.zeros(3)
@@ -317,9 +317,9 @@ def sphere(radius: float, h: float, center: Sequence[float] = (0.0, 0.0, 0.0),
            output: str | os.PathLike | None = None) -> TetMesh:
     """Mesh a ball. Node set ``surface`` holds its boundary nodes."""
     if not 0 < radius < math.inf:
-        raise ValueError(f"sphere radius must be positive (finite), got {radius}")
+        raise MeshError(f"sphere radius must be positive (finite), got {radius}")
     if not np.all(np.isfinite(np.asarray(center, dtype=float))) or np.shape(center) != (3,):
-        raise ValueError(f"sphere center must be three finite numbers, got {list(center)}")
+        raise MeshError(f"sphere center must be three finite numbers, got {list(center)}")
     _check_output(output)
     _check_estimate(4.0 / 3.0 * math.pi * radius**3, h, f"a sphere of radius {radius:g} m")
     with _session(h) as gmsh:
@@ -342,7 +342,7 @@ def from_geo(path: str | os.PathLike, h: float | None = None,
     if path.is_dir():
         raise MeshError(f"{path} is a directory, not a geometry file")
     if not path.is_file():
-        raise FileNotFoundError(f"no such geometry file: {path}")
+        raise MissingFileError(f"no such geometry file: {path}")
     _check_output(output)
     with _session(h) as gmsh:
         gmsh.open(str(path))

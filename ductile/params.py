@@ -32,7 +32,7 @@ import sys
 from dataclasses import MISSING, asdict, dataclass, field, fields
 from typing import Any, Callable, Mapping, Sequence
 
-from .errors import ParamError
+from .errors import InputError, ParamError, UnknownNameError
 
 __all__ = ["Spec", "ParamError", "PhysicsParams", "TimeParams", "OutputParams", "FractureParams",
            "ContactParams", "TABLES", "DOCUMENTS", "FIELDS", "INTEGRATORS", "STANDARD_GRAVITY", "markdown_table",
@@ -125,36 +125,36 @@ class Spec:
         k = self.kind
         if k == "bool":
             if not isinstance(v, bool):
-                raise ValueError(f"must be true or false, got {v!r}")
+                raise InputError(f"must be true or false, got {v!r}")
             return v
         if k == "choice":
             if v not in self.choices:
-                raise ValueError(f"must be one of {', '.join(map(repr, self.choices))}, got {v!r}")
+                raise InputError(f"must be one of {', '.join(map(repr, self.choices))}, got {v!r}")
             return v
         if k in ("vec3", "gravity"):
             items = None if isinstance(v, (str, bytes, Mapping)) else _items(v)
             if items is None or len(items) != 3:
-                raise ValueError(f"must be three numbers, got {v!r}")
+                raise InputError(f"must be three numbers, got {v!r}")
             return tuple(float(self._number(x, integer=False, bounded=False)) for x in items)
         if k == "fields":
             if isinstance(v, str) or not isinstance(v, Sequence) or not all(isinstance(x, str) for x in v):
-                raise ValueError(f"must be a list of field names, got {v!r}")
+                raise InputError(f"must be a list of field names, got {v!r}")
             for x in v:
                 if x not in self.choices:
-                    raise ValueError(f"unknown field {x!r} (known: {', '.join(self.choices)})")
+                    raise InputError(f"unknown field {x!r} (known: {', '.join(self.choices)})")
             return tuple(v)
         return self._number(v, integer=(k == "int"), bounded=True)
 
     def _number(self, v: Any, integer: bool, bounded: bool) -> float | int:
         if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            raise ValueError(f"must be {'an integer' if integer else 'a number'}, got {v!r}")
+            raise InputError(f"must be {'an integer' if integer else 'a number'}, got {v!r}")
         if integer and not isinstance(v, numbers.Integral):
-            raise ValueError(f"must be an integer, got {v!r}")
+            raise InputError(f"must be an integer, got {v!r}")
         x = float(v)
         if not math.isfinite(x):
-            raise ValueError(f"must be finite, got {v!r}")
+            raise InputError(f"must be finite, got {v!r}")
         if bounded and not self._in_range(x):
-            raise ValueError(f"must be {self._range_phrase()}, got {v!r}")
+            raise InputError(f"must be {self._range_phrase()}, got {v!r}")
         return int(v) if integer else x  # type: ignore[call-overload]  # an Integral here
 
     def _in_range(self, v: float) -> bool:
@@ -175,11 +175,11 @@ class Spec:
         if self.none == "auto" and v == "auto":
             return None
         if self.none == "auto" and isinstance(v, str):
-            raise ValueError(f"must be \"auto\" or {self._range_phrase()}, got {v!r}")
+            raise InputError(f"must be \"auto\" or {self._range_phrase()}, got {v!r}")
         if self.kind == "gravity" and isinstance(v, bool):
             return STANDARD_GRAVITY if v else None
         if v is None:  # TOML has no null: only the Python API passes None
-            raise ValueError("must not be empty")
+            raise InputError("must not be empty")
         return self.check(v)
 
     def default_text(self, default: Any) -> str:
@@ -215,7 +215,7 @@ def spec_of(cls: type, key: str) -> Spec:
     for f in fields(cls):
         if f.name == key:
             return f.metadata["param"]
-    raise KeyError(key)
+    raise UnknownNameError(key)
 
 
 class _Params:

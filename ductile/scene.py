@@ -24,7 +24,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Callable
 
-from .errors import ConditionConflictError, ParamError, SceneError
+from .errors import ConditionConflictError, MissingFileError, ParamError, SceneError
 from .material import PRESETS, Material, lame_from_young
 from .params import FIELDS, ContactParams, FractureParams, OutputParams, PhysicsParams, TimeParams
 
@@ -487,13 +487,13 @@ def load_scene(scene: str | os.PathLike) -> Scene:
 
     Raises
     ------
-    SceneError, FileNotFoundError
+    SceneError, MissingFileError
     """
     s = str(scene)
     p = Path(s)
     if p.suffix == ".toml" or os.sep in s or p.is_file():
         if not p.is_file():
-            raise FileNotFoundError(f"no such scene file: {p}")
+            raise MissingFileError(f"no such scene file: {p}")
         return parse_scene(_read_text(p), str(p), p.parent)
     f = _scene_dir() / f"{s}.toml"
     if not f.is_file():

@@ -45,7 +45,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .errors import ConditionConflictError, NonFiniteError, SimulationError, StepTooLargeWarning
+from .errors import ConditionConflictError, InputError, NonFiniteError, SimulationError, StepTooLargeWarning
 from . import element as el
 from .contact import HalfSpace, Sphere, area_vectors, contact_forces, contact_time_step
 from . import energy as en
@@ -176,7 +176,7 @@ class Simulation:
             try:
                 from .fracture import model as _fracture
             except ImportError:
-                raise ValueError("fracture is not available in this build (ductile.fracture.model is missing)") from None
+                raise InputError("fracture is not available in this build (ductile.fracture.model is missing)") from None
             params = {k: v for k, v in self.fracture_params.items() if k != "enabled"}
             self.model = _fracture.FractureModel(self.state, material, params)
         self.wall_time = 0.0  # [s] in run(), over every leg of a resumed run (up to its last checkpoint)

@@ -28,7 +28,7 @@ from typing import Any, BinaryIO, Iterable, Mapping, Sequence
 import numpy as np
 
 from . import element as el
-from .errors import MeshError
+from .errors import InputError, MeshError, UnknownNameError
 from .mesh import TetMesh
 
 __all__ = ["State", "load_state"]
@@ -45,7 +45,7 @@ class _Pool:
     def put(self, name: str, a: np.ndarray) -> None:
         a = np.asarray(a)
         if len(a) != self.n:
-            raise ValueError(f"field '{name}' has {len(a)} rows, expected {self.n}")
+            raise InputError(f"field '{name}' has {len(a)} rows, expected {self.n}")
         buf = np.zeros((self.cap,) + a.shape[1:], dtype=a.dtype)
         buf[: self.n] = a
         self.arrays[name] = buf
@@ -158,7 +158,7 @@ class State:
     def mask(self, name: str) -> np.ndarray:
         """Boolean node mask of a named node set (view)."""
         if name not in self.mask_names:
-            raise KeyError(f"no node set '{name}' (known: {', '.join(self.mask_names) or 'none'})")
+            raise UnknownNameError(f"no node set '{name}' (known: {', '.join(self.mask_names) or 'none'})")
         return self._nodes.get("mask:" + name)
 
     def set_mask(self, name: str, mask: np.ndarray) -> None:

@@ -45,6 +45,7 @@ from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic, overload, register_jitable
 
+from ..errors import InputError
 from .. import element as el
 from ..kernels import KERNEL_MODULES, ops
 from ..kernels import eigen as kq
@@ -460,11 +461,11 @@ def element_step_bounds(x: np.ndarray, tets: np.ndarray, B: np.ndarray, material
     eps_p = np.zeros((1, 3, 3)) if plastic_strain is None else np.ascontiguousarray(plastic_strain, dtype=float)
     if (x.ndim != 2 or x.shape[1] != 3 or tets.shape != (m, 4) or B.shape != (m, 4, 3)
             or (plastic_strain is not None and eps_p.shape != (m, 3, 3))):
-        raise ValueError(f"element_step_bounds: x {x.shape}, tets {tets.shape}, B {B.shape}, plastic strain "
+        raise InputError(f"element_step_bounds: x {x.shape}, tets {tets.shape}, B {B.shape}, plastic strain "
                          f"{None if plastic_strain is None else eps_p.shape}: expected (n, 3), (m, 4), (m, 4, 3), "
                          f"(m, 3, 3)")
     if m and (tets.min() < 0 or tets.max() >= len(x)):
-        raise ValueError(f"element_step_bounds: node indices {tets.min()}..{tets.max()} outside the {len(x)} nodes")
+        raise InputError(f"element_step_bounds: node indices {tets.min()}..{tets.max()} outside the {len(x)} nodes")
     par = np.array([material.lam, material.mu, material.phi, material.psi, material.density,
                     float(bool(viscosity and material.viscous)), float(plastic_strain is not None)])
     out = np.empty((6, m))

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..errors import InputError
 from ..kernels import eigen as kq
 from ..kernels import elastic as ke
 from ..kernels import geometry as kg
@@ -108,7 +109,7 @@ def flags_of(material, v, plastic_strain, viscosity: bool, plasticity: bool, spl
     """The :class:`Flags` of an evaluation request (ValueError: viscosity without velocities)."""
     viscous = bool(viscosity and material.viscous)
     if viscous and v is None:
-        raise ValueError("viscosity needs velocities")
+        raise InputError("viscosity needs velocities")
     return Flags(viscous, plasticity, plastic_strain is not None, split)
 
 

@@ -38,6 +38,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from ..errors import InputError
 from .. import element as el
 from ..material import Material
 from ..mesh import boundary_faces
@@ -190,7 +191,7 @@ class FractureModel:
         values (built here from the state when None).
         """
         if es.forces_tensile is None or es.forces_compressive is None:
-            raise ValueError("fracture detection needs physics.evaluate(..., split=True)")
+            raise InputError("fracture detection needs physics.evaluate(..., split=True)")
         fp, fm = es.forces_tensile, es.forces_compressive
         big = el.max_abs(fp, fm) if es.split_force_scale is None else es.split_force_scale  # None: a hand-made state
         # zeta is homogeneous of degree one in the forces. Its norms square

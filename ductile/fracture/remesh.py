@@ -62,10 +62,9 @@ from typing import Any
 import numpy as np
 
 from .. import element as el
-from ..errors import TopologyError
+from ..errors import ElementError, InputError, NonFiniteError, TopologyError
 from ..mesh import LOCAL_FACES, degenerate
 from ..params import FractureParams
-from ..physics import NonFiniteError
 from ..state import State
 from .topology import Topology, face_key
 
@@ -194,7 +193,7 @@ def _unit(normal: np.ndarray) -> np.ndarray:
     nrm = np.asarray(normal, dtype=np.float64).reshape(3)
     big = float(np.abs(nrm).max())
     if not np.isfinite(big) or big == 0.0:
-        raise ValueError(f"plane normal must be a finite nonzero 3-vector, got {nrm.tolist()}")
+        raise InputError(f"plane normal must be a finite nonzero 3-vector, got {nrm.tolist()}")
     nrm = nrm / big                       # scale first: the norm of tiny or huge components under/overflows
     return nrm / np.linalg.norm(nrm)
 
@@ -257,7 +256,7 @@ def _geometry(state: State, topo: Topology, node: int, nrm: np.ndarray, star: li
     pts = _xw(state, tets_all[star]).reshape(-1, 3)
     scale = float(np.ptp(pts, axis=0).max())       # no squares: finite for any finite coordinates
     if not (np.isfinite(scale) and np.all(np.isfinite(d_arr))):
-        raise ValueError(f"non-finite world positions or distances around node {node} "
+        raise ElementError(f"non-finite world positions or distances around node {node} "
                          f"(coordinates too large or not finite)")
     tol = PLANE_RTOL * scale
     d = dict(zip(others, d_arr.tolist()))
@@ -528,17 +527,17 @@ def split_node(state: State, topo: Topology, node: int, normal: np.ndarray, snap
         unchanged unless it is ``"split"``.
     """
     if not (0.0 <= snap < 0.5):
-        raise ValueError(f"snap must lie in [0, 0.5), got {snap}")
+        raise InputError(f"snap must lie in [0, 0.5), got {snap}")
     if not (min_quality >= 0.0 and np.isfinite(min_quality)):
-        raise ValueError(f"min_quality must be a finite number >= 0, got {min_quality}")
+        raise InputError(f"min_quality must be a finite number >= 0, got {min_quality}")
     node = int(node)
     if not (0 <= node < state.n_nodes):
-        raise ValueError(f"node {node} is outside [0, {state.n_nodes})")
+        raise InputError(f"node {node} is outside [0, {state.n_nodes})")
     nrm = _unit(normal)
     if not (0.0 <= min_size <= 1.0):
-        raise ValueError(f"min_size must lie in [0, 1], got {min_size}")
+        raise InputError(f"min_size must lie in [0, 1], got {min_size}")
     if min_size > 0 and size_ref is None:
-        raise ValueError("min_size > 0 needs size_ref (the local initial element size per element)")
+        raise InputError("min_size > 0 needs size_ref (the local initial element size per element)")
     plan, reason, snapped, sign, _ = _plan(state, topo, node, nrm, snap, min_quality, min_size, size_ref)
     if plan is None:
         return Event("unchanged", reason, node, nrm, snapped=snapped, signs=sign)

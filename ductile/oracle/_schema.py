@@ -43,7 +43,7 @@ import math
 from functools import lru_cache
 from typing import Any, Mapping
 
-from ..errors import OracleInputError
+from ..errors import OracleInputError, SchemaError
 from ._json import schema_path, type_name
 
 __all__ = ["validate", "check_schema", "load_schema", "SUPPORTED"]
@@ -78,22 +78,22 @@ def _has_type(v: Any, t: str) -> bool:
         return _is_number(v)
     if t == "integer":
         return _is_number(v) and (isinstance(v, int) or (math.isfinite(v) and float(v).is_integer()))
-    raise ValueError(f"unknown schema type {t!r}")
+    raise SchemaError(f"unknown schema type {t!r}")
 
 
 def check_schema(schema: Any, where: str = "schema") -> None:
     """Refuse a schema that uses a keyword or type this validator does not implement."""
     if not isinstance(schema, Mapping):
-        raise ValueError(f"{where}: a schema must be an object")
+        raise SchemaError(f"{where}: a schema must be an object")
     extra = sorted(set(schema) - SUPPORTED)
     if extra:
-        raise ValueError(f"{where}: unsupported schema keyword '{extra[0]}'")
+        raise SchemaError(f"{where}: unsupported schema keyword '{extra[0]}'")
     types = schema.get("type", [])
     for t in [types] if isinstance(types, str) else types:
         if t not in _TYPES:
-            raise ValueError(f"{where}: unknown type {t!r}")
+            raise SchemaError(f"{where}: unknown type {t!r}")
     if schema.get("additionalProperties", False) is not False:
-        raise ValueError(f"{where}: only 'additionalProperties: false' is supported")
+        raise SchemaError(f"{where}: only 'additionalProperties: false' is supported")
     for k, sub in schema.get("properties", {}).items():
         check_schema(sub, f"{where}.properties.{k}")
     if "items" in schema:

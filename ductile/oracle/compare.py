@@ -404,7 +404,7 @@ def compare_documents(oracle: str, expected: Mapping[str, Any], got: Mapping[str
         return compare_separation(expected, got, tolerance)
     if oracle == "fracture":
         return compare_fracture(expected, got, check_tolerance(tolerance)[0])
-    raise ValueError(f"unknown oracle kind {oracle!r}")
+    raise OracleInputError(f"unknown oracle kind {oracle!r}")
 
 
 def guess_oracle(doc: Mapping[str, Any]) -> str:
@@ -415,7 +415,7 @@ def guess_oracle(doc: Mapping[str, Any]) -> str:
         return "separation"
     if "tets" in doc and "points" in doc:
         return "fracture"
-    raise ValueError("not an oracle output (expected 'elements', 'nodes' or a fracture output)")
+    raise OracleInputError("not an oracle output (expected 'elements', 'nodes' or a fracture output)")
 
 
 # ---- fracture: canonical comparison (ductile/oracle/_fracture_compare.py) ----------------------------

@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__
-from ..errors import CommandError
+from ..errors import CommandError, DirectoryExistsError, InputError
 from .lock import LOCK_NAME
 
 __all__ = ["MARKER", "ASIDE", "Ownership", "check_target", "replace_atomically", "file_hash", "safe_relative"]
@@ -126,10 +126,10 @@ def _read_marker(path: Path, doing: str = "clear it") -> dict:
         d = json.loads(m.read_text(encoding="utf-8"))
         if not (isinstance(d, dict) and isinstance(d.get("manifest"), list)
                 and all(isinstance(x, str) for x in d["manifest"]) and isinstance(d.get("run_id"), str)):
-            raise ValueError("not a marker object")
+            raise InputError("not a marker object")
         hashes = d.setdefault("hashes", {})
         if not (isinstance(hashes, dict) and all(isinstance(v, list) and len(v) == 2 for v in hashes.values())):
-            raise ValueError("'hashes' is not an object of [size, sha256] pairs")
+            raise InputError("'hashes' is not an object of [size, sha256] pairs")
     except (ValueError, UnicodeDecodeError) as e:
         raise CommandError(f"{m}: unreadable run-directory marker ({e}): refusing to {doing}") from None
     bad = [r for r in list(d["manifest"]) + list(hashes) if not safe_relative(r) or r in _ALWAYS]
@@ -191,7 +191,7 @@ def check_target(path: str | os.PathLike, overwrite: bool) -> str:
 
     Raises
     ------
-    FileExistsError
+    DirectoryExistsError
         ``path`` holds something and ``overwrite`` is off, or is a file.
     CommandError
         ``overwrite`` would clear what it must not (see the module docstring).
@@ -205,11 +205,11 @@ def check_target(path: str | os.PathLike, overwrite: bool) -> str:
     if not path.exists():
         return "create"
     if not path.is_dir():
-        raise FileExistsError(f"run directory {path} exists and is a file")
+        raise DirectoryExistsError(f"run directory {path} exists and is a file")
     if not any(p.name != LOCK_NAME for p in path.iterdir()):
         return "use"
     if not overwrite:
-        raise FileExistsError(f"run directory {path} exists; choose another with -o or pass --overwrite")
+        raise DirectoryExistsError(f"run directory {path} exists; choose another with -o or pass --overwrite")
     marker = _read_marker(path)
     foreign = _foreign(path, marker)
     if foreign:

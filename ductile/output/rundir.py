@@ -117,7 +117,7 @@ class RunDirectory:
 
     Raises
     ------
-    FileExistsError
+    DirectoryExistsError
         When ``path`` exists and is not empty, without ``overwrite``.
     CommandError
         When clearing would remove what no run wrote (it names the first entry).

@@ -21,6 +21,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from ..errors import UnknownNameError
 from .spec import Case, parse_key, scene_hash, scene_toml
 
 __all__ = ["run_case", "plan_case", "collect", "derived", "completed_row", "CASES_DIR"]
@@ -38,11 +39,11 @@ def _get(d: Any, key: str) -> Any:
             return None
         if isinstance(p, int):
             if not isinstance(node, list) or p >= len(node):
-                raise KeyError(f"summary.json has no {'.'.join(map(str, walked)) or 'top-level'}[{p}] "
+                raise UnknownNameError(f"summary.json has no {'.'.join(map(str, walked)) or 'top-level'}[{p}] "
                                f"(results.collect {key!r})")
         elif not isinstance(node, dict) or p not in node:
             here = ", ".join(sorted(node)) if isinstance(node, dict) else type(node).__name__
-            raise KeyError(f"summary.json has no key {p!r} under {'.'.join(map(str, walked)) or 'the top level'} "
+            raise UnknownNameError(f"summary.json has no key {p!r} under {'.'.join(map(str, walked)) or 'the top level'} "
                            f"(results.collect {key!r}; keys there: {here})")
         node = node[p]
         walked.append(p)
@@ -54,7 +55,7 @@ def collect(summary: dict, keys: list[str]) -> dict[str, Any]:
 
     Raises
     ------
-    KeyError
+    UnknownNameError
         When a path names a key the summary does not have.
     """
     return {k: _get(summary, k) for k in keys}

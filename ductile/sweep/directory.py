@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__
-from ..errors import CommandError
+from ..errors import CommandError, DirectoryExistsError, InputError
 from ..output.lock import LOCK_NAME, DirectoryLock
 from ..output.ownership import _protected, replace_atomically
 
@@ -57,7 +57,7 @@ def _read(path: Path) -> dict:
         d = json.loads(m.read_text(encoding="utf-8"))
         if not (isinstance(d, dict) and d.get("kind") == "sweep" and isinstance(d.get("sweep_id"), str)
                 and isinstance(d.get("manifest"), list) and all(isinstance(x, str) for x in d["manifest"])):
-            raise ValueError("not a sweep marker object")
+            raise InputError("not a sweep marker object")
     except (ValueError, UnicodeDecodeError) as e:
         raise CommandError(f"{m}: unreadable sweep marker ({e}): refusing to write into {path}") from None
     bad = [r for r in d["manifest"] if r.startswith("/") or ".." in r.split("/") or "\\" in r]
@@ -93,7 +93,7 @@ def check_sweep_target(path: str | os.PathLike, resume: bool) -> str:
 
     Raises
     ------
-    FileExistsError
+    DirectoryExistsError
         A sweep directory with cases, without ``resume``; or ``path`` is a file.
     CommandError
         Any folder ``ductile sweep`` did not create (see the module docstring).
@@ -105,7 +105,7 @@ def check_sweep_target(path: str | os.PathLike, resume: bool) -> str:
     if path.is_symlink():
         raise CommandError(f"{path} is a symbolic link: refusing to write a sweep through it")
     if path.exists() and not path.is_dir():
-        raise FileExistsError(f"sweep directory {path} exists and is a file")
+        raise DirectoryExistsError(f"sweep directory {path} exists and is a file")
     if resume:
         if not path.exists():
             raise CommandError(f"{path} does not exist: nothing to resume (run the sweep without --resume)")
@@ -126,7 +126,7 @@ def check_sweep_target(path: str | os.PathLike, resume: bool) -> str:
                            f"marker): refusing to write a sweep into it; choose another with -o")
     marker = _read(path)
     if _case_entries(marker) or (path / _CASES).is_dir() and any((path / _CASES).iterdir()):
-        raise FileExistsError(f"sweep directory {path} already holds a sweep; pass --resume to complete it or "
+        raise DirectoryExistsError(f"sweep directory {path} already holds a sweep; pass --resume to complete it or "
                               f"choose another with -o")
     return "restart"
 

@@ -84,7 +84,7 @@ def prepare_sweep_dir(spec: SweepSpec, sweep_dir: str | os.PathLike, resume: boo
 
     Raises
     ------
-    FileExistsError
+    DirectoryExistsError
         When it already holds a sweep and ``resume`` is false.
     CommandError
         A folder that ``ductile sweep`` did not create.

@@ -122,7 +122,7 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
 
     Raises
     ------
-    ValueError
+    InputError
         For an unknown column, or when no case has numbers in both columns
         (positive ones, on logarithmic axes).
     """
@@ -130,7 +130,7 @@ def plot_table(sweep_dir: str | Path, x: str, y: str, hue: str | None = None, lo
     cols = columns(rows)
     for name, c in (("--x", x), ("--y", y), ("--hue", hue)):
         if c is not None and c not in cols:
-            raise ValueError(f"{name} {c!r} is not a column of {sweep_dir}/results.jsonl "
+            raise InputError(f"{name} {c!r} is not a column of {sweep_dir}/results.jsonl "
                              f"(columns: {', '.join(cols)})")
     groups, dropped = _groups(rows, x, y, hue, logx, logy)
     if not groups:

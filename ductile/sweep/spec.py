@@ -42,7 +42,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-from ..errors import SceneError, SweepError
+from ..errors import InputError, MissingFileError, SceneError, SweepError, UnknownNameError
 from ..scene import Scene, load_scene, plain_name_problem, scene_from_dict
 
 __all__ = ["SweepError", "SweepSpec", "Case", "DERIVED", "DEFAULT_MAX_CASES", "parse_sweep", "load_sweep",
@@ -165,14 +165,14 @@ def parse_key(key: str) -> tuple:
 
     Raises
     ------
-    ValueError
+    InputError
         For an empty part or a malformed index.
     """
     out: list = []
     for part in key.split("."):
         m = _PART.match(part)
         if not m:
-            raise ValueError(f"malformed dotted key {key!r} (parts are names, optionally indexed: bc[1].value)")
+            raise InputError(f"malformed dotted key {key!r} (parts are names, optionally indexed: bc[1].value)")
         out.append(m.group(1))
         out.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
     return tuple(out)
@@ -186,7 +186,7 @@ def apply_overrides(raw: dict, overrides: dict[str, Any]) -> dict:
 
     Raises
     ------
-    KeyError
+    UnknownNameError
         Naming the key whose path cannot be followed.
     """
     out = copy.deepcopy(raw)
@@ -197,23 +197,23 @@ def apply_overrides(raw: dict, overrides: dict[str, Any]) -> dict:
             nxt = path[i + 1]
             if isinstance(p, int):
                 if not isinstance(node, list) or p >= len(node):
-                    raise KeyError(f"{key!r}: the scene has no element {p} here "
+                    raise UnknownNameError(f"{key!r}: the scene has no element {p} here "
                                    f"({len(node) if isinstance(node, list) else 0} present)")
                 node = node[p]
                 continue
             if not isinstance(node, dict):
-                raise KeyError(f"{key!r}: {p!r} is not inside a table")
+                raise UnknownNameError(f"{key!r}: {p!r} is not inside a table")
             if p not in node:
                 if isinstance(nxt, int):
-                    raise KeyError(f"{key!r}: the scene has no array {p!r}")
+                    raise UnknownNameError(f"{key!r}: the scene has no array {p!r}")
                 node[p] = {}
             node = node[p]
         last = path[-1]
         if isinstance(last, int):
             if not isinstance(node, list) or last >= len(node):
-                raise KeyError(f"{key!r}: the scene has no element {last} here")
+                raise UnknownNameError(f"{key!r}: the scene has no element {last} here")
         elif not isinstance(node, dict):
-            raise KeyError(f"{key!r}: {path[-2]!r} is not a table")
+            raise UnknownNameError(f"{key!r}: {path[-2]!r} is not a table")
         node[last] = copy.deepcopy(value)
     return out
 
@@ -589,9 +589,9 @@ def load_sweep(path: str | Path, **kw: Any) -> SweepSpec:
 
     Raises
     ------
-    SweepError, FileNotFoundError
+    SweepError, MissingFileError
     """
     p = Path(path)
     if not p.is_file():
-        raise FileNotFoundError(f"no such sweep file: {p}")
+        raise MissingFileError(f"no such sweep file: {p}")
     return parse_sweep(p.read_text(), str(p), p.parent, **kw)

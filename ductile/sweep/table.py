@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 from typing import Callable
 
-from ..errors import InputError
+from ..errors import InputError, MissingFileError
 from ..output.ownership import replace_atomically
 
 __all__ = ["TABLE_JSONL", "TABLE_CSV", "columns", "write_table", "read_table"]
@@ -65,14 +65,14 @@ def read_table(sweep_dir: str | Path) -> list[dict]:
 
     Raises
     ------
-    FileNotFoundError
+    MissingFileError
         When the directory holds no results table.
     InputError
         A line that is not a JSON object with a ``case`` number (file and line named).
     """
     p = Path(sweep_dir) / TABLE_JSONL
     if not p.is_file():
-        raise FileNotFoundError(f"{sweep_dir} holds no {TABLE_JSONL}: not a sweep directory (run `ductile sweep` "
+        raise MissingFileError(f"{sweep_dir} holds no {TABLE_JSONL}: not a sweep directory (run `ductile sweep` "
                                 f"first)")
     rows = []
     with open(p) as fh:
