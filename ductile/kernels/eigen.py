@@ -137,28 +137,20 @@ def jacobi_eigh(a, w, V, A):
             c0 = 1.0 / ops.sqrt(t * t + 1.0)
             c = ops.where(rot, c0, 1.0)
             s = ops.where(rot, t * c0, 0.0)
-            _rotate_columns(A, p, q, c, s)
-            _rotate_rows(A, p, q, c, s)
-            _rotate_columns(V, p, q, c, s)
+            _rotate(A, p, q, c, s, False)
+            _rotate(A, p, q, c, s, True)
+            _rotate(V, p, q, c, s, False)
     _sort3(A[0, 0], A[1, 1], A[2, 2], w, V)
 
 
-def _rotate_columns(M, p, q, c, s):
-    """Columns ``p, q`` of ``M`` rotated: ``(c M_p - s M_q, s M_p + c M_q)``."""
+def _rotate(M, p, q, c, s, rows):
+    """Columns ``p, q`` of ``M`` (rows, with the flag ``rows``) rotated: ``(c M_p - s M_q, s M_p + c M_q)``."""
     for k in range(3):
-        new_p = c * M[k, p] - s * M[k, q]
-        new_q = s * M[k, p] + c * M[k, q]
-        M[k, p] = new_p
-        M[k, q] = new_q
-
-
-def _rotate_rows(M, p, q, c, s):
-    """Rows ``p, q`` of ``M`` rotated: ``(c M_p - s M_q, s M_p + c M_q)``."""
-    for k in range(3):
-        new_p = c * M[p, k] - s * M[q, k]
-        new_q = s * M[p, k] + c * M[q, k]
-        M[p, k] = new_p
-        M[q, k] = new_q
+        at_p, at_q = ((p, k), (q, k)) if rows else ((k, p), (k, q))
+        new_p = c * M[at_p] - s * M[at_q]
+        new_q = s * M[at_p] + c * M[at_q]
+        M[at_p] = new_p
+        M[at_q] = new_q
 
 
 def _sort3(d0, d1, d2, w, V):
