@@ -242,6 +242,26 @@ def _invalid(oracle: str, doc: Any) -> list[str]:
     return []
 
 
+def _opening(oracle: str, rows: str, expected: Mapping[str, Any], got: Mapping[str, Any],
+             tolerance: Mapping[str, Any]) -> tuple[tuple[list[str], float] | None, tuple]:
+    """What the element and separation comparisons check first: the tolerance, ACTUAL against its
+    schema, and the number of ``rows`` (``elements``, ``nodes``) of the two documents.
+
+    Returns ``(result, ())`` when that already decides (a finding, or nothing to compare), else
+    ``(None, (rtol, atol, expected rows, actual rows))``.
+    """
+    rtol, atol = check_tolerance(tolerance)
+    bad = _invalid(oracle, got)
+    if bad:
+        return (bad, np.inf), ()
+    e, g = expected[rows], got[rows]
+    if len(g) != len(e):
+        return ([f"{len(g)} {rows}, expected {len(e)}"], np.inf), ()
+    if not e:
+        return ([], 0.0), ()
+    return None, (rtol, atol, e, g)
+
+
 def check_tolerance(tolerance: Any, where: str = "tolerance") -> tuple[float, dict[str, Any]]:
     """``(rtol, atol)`` of a tolerance object; each number finite and >= 0 (else OracleInputError)."""
     if not isinstance(tolerance, Mapping) or "rtol" not in tolerance:
@@ -268,15 +288,10 @@ def check_tolerance(tolerance: Any, where: str = "tolerance") -> tuple[float, di
 def compare_element(expected: Mapping[str, Any], got: Mapping[str, Any],
                     tolerance: Mapping[str, Any]) -> tuple[list[str], float]:
     """Element-oracle outputs: every field under the rule; beta's columns 1-3 and 4 separately."""
-    rtol, atol = check_tolerance(tolerance)
-    bad = _invalid("element", got)
-    if bad:
-        return bad, np.inf
-    e_els, g_els = expected["elements"], got["elements"]
-    if len(g_els) != len(e_els):
-        return [f"{len(g_els)} elements, expected {len(e_els)}"], np.inf
-    if not e_els:
-        return [], 0.0
+    done, opened = _opening("element", "elements", expected, got, tolerance)
+    if done is not None:
+        return done
+    rtol, atol, e_els, g_els = opened
     problems, worst = [], 0.0
     by_field = tolerance.get("rtol_fields") or {}
     for k in ELEMENT_FIELDS:
@@ -304,15 +319,10 @@ def compare_separation(expected: Mapping[str, Any], got: Mapping[str, Any],
     largest components are within that tolerance of each other (the sign rule is then a tie);
     criterion "stress": ``a_proj`` and ``stress_measure`` where the direction is determined
     (:func:`_stress_fields`)."""
-    rtol, atol = check_tolerance(tolerance)
-    bad = _invalid("separation", got)
-    if bad:
-        return bad, np.inf
-    e_n, g_n = expected["nodes"], got["nodes"]
-    if len(g_n) != len(e_n):
-        return [f"{len(g_n)} nodes, expected {len(e_n)}"], np.inf
-    if not e_n:
-        return [], 0.0
+    done, opened = _opening("separation", "nodes", expected, got, tolerance)
+    if done is not None:
+        return done
+    rtol, atol, e_n, g_n = opened
     problems, worst = [], 0.0
     for k in ("separation", "eigenvalues"):
         p, r = compare_fields(_stack(e_n, k), _stack(g_n, k), k, rtol, atol.get(k, 0.0), "node")
