@@ -66,6 +66,12 @@ def averaging_operator(rest: np.ndarray, tets: np.ndarray, vol: np.ndarray, radi
     [1.0, 1.0, 1.0, 1.0]
     """
     tets = np.asarray(tets, dtype=np.int64)
+    return _operator(rest, tets, vol, radius, rows, rest[tets].mean(axis=1))
+
+
+def _operator(rest: np.ndarray, tets: np.ndarray, vol: np.ndarray, radius: float, rows: np.ndarray | None,
+              centroids: np.ndarray) -> sp.csr_matrix:
+    """:func:`averaging_operator` with the elements' rest ``centroids`` given (``tets`` int64)."""
     n, m = len(rest), len(tets)
     rows = np.arange(n) if rows is None else np.asarray(rows, dtype=np.int64)
     k = len(rows)
@@ -73,8 +79,7 @@ def averaging_operator(rest: np.ndarray, tets: np.ndarray, vol: np.ndarray, radi
     local[rows] = np.arange(k)
     e_of, i_of = np.nonzero(local[tets] >= 0)  # star entries of the wanted rows
     star = sp.csr_matrix((np.ones(e_of.size), (local[tets[e_of, i_of]], e_of)), shape=(k, m))
-    near = cKDTree(rest[rows]).sparse_distance_matrix(cKDTree(rest[tets].mean(axis=1)), radius,
-                                                     output_type="coo_matrix")
+    near = cKDTree(rest[rows]).sparse_distance_matrix(cKDTree(centroids), radius, output_type="coo_matrix")
     allowed = (star + sp.csr_matrix((np.ones(near.nnz), (near.row, near.col)), shape=(k, m))) > 0
     adj = face_adjacency(tets)
     e, f = np.nonzero(adj >= 0)
@@ -108,8 +113,9 @@ def update_rows(W: sp.csr_matrix, rest: np.ndarray, tets: np.ndarray, vol: np.nd
     (csr_matrix, int)
         The operator ``(n, m)`` and the number of rows recomputed.
     """
+    tets = np.asarray(tets, dtype=np.int64)
     n, m = len(rest), len(tets)
-    centroids = rest[tets].mean(axis=1)
+    centroids = rest[tets].mean(axis=1)  # computed once: the reach d here, the candidates in _operator
     d = float(np.sqrt(((rest[tets] - centroids[:, None, :]) ** 2).sum(axis=-1)).max())
     src = np.unique(np.asarray(changed_nodes, dtype=np.int64))
     hits = cKDTree(rest).query_ball_point(rest[src], radius + d, return_sorted=False) if src.size else []
@@ -119,7 +125,7 @@ def update_rows(W: sp.csr_matrix, rest: np.ndarray, tets: np.ndarray, vol: np.nd
     keep = np.ones(n, dtype=bool)
     keep[rows] = False
     old = sp.csr_matrix(sp.diags(keep.astype(float)) @ old)
-    new = averaging_operator(rest, tets, vol, radius, rows=rows)
+    new = _operator(rest, tets, vol, radius, rows, centroids)
     P = sp.csr_matrix((np.ones(rows.size), (rows, np.arange(rows.size))), shape=(n, rows.size))
     out = (old + P @ new).tocsr()
     out.eliminate_zeros()
