@@ -15,7 +15,7 @@ of a simulation.
 =================================  =================================================
 class                              raised when
 =================================  =================================================
-:class:`InputError`                any bad input (base of the next ten); also a library
+:class:`InputError`                any bad input (base of the next nine); also a library
                                    call's argument refused (its name and value)
 :class:`MeshError`                 a mesh is refused (ids of the offending entities)
 :class:`SceneError`                a scene file is refused (file, line, key)
