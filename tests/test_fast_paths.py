@@ -378,7 +378,7 @@ def test_numba_warm_up_loads_every_kernel_a_run_takes():
     import sys
 
     code = ("import json; from ductile.backends import numba_driver as fast; w = fast.warm_up(); print(json.dumps(dict(w, typed={"
-            "k: len(getattr(fast, k).signatures) for k in ('_element_kernel', '_element_kernel_serial', "
+            "k: len(getattr(fast, k).signatures) for k in ('_element_kernel', '_element_block', "
             "'_gather', '_gather_range', '_separation_kernel', '_separation_block', '_bounds_kernel', "
             "'_bounds_block')})))")
     for threads, parallel in (("2", 1), ("1", 0)):
@@ -386,7 +386,7 @@ def test_numba_warm_up_loads_every_kernel_a_run_takes():
         runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
                                           text=True).stdout) for _ in range(2)]
         typed = runs[1]["typed"]
-        assert all(typed[k] >= 1 for k in ("_element_kernel_serial", "_gather_range", "_separation_block",
+        assert all(typed[k] >= 1 for k in ("_element_block", "_gather_range", "_separation_block",
                                            "_bounds_block"))
         assert all((typed[k] >= 1) == bool(parallel) for k in ("_element_kernel", "_gather", "_separation_kernel",
                                                                "_bounds_kernel"))

@@ -232,19 +232,6 @@ def _element_kernel(x, v, tets, B, vol, mat, fl, eps_p_in, F_o, eps_o, nu_o, ep_
     return bad
 
 
-@njit(cache=True)
-def _element_kernel_serial(x, v, tets, B, vol, mat, fl, eps_p_in, F_o, eps_o, nu_o, ep_o, ee_o, sig_o, sp_o,
-                           sm_o, f_o, fp_o, fm_o, pw_o):
-    """:func:`_element_kernel` in one thread, the same blocks in the same order (small meshes: see
-    ``_PARALLEL_MIN``)."""
-    m = tets.shape[0]
-    bad = 0
-    for blk in range((m + _BLOCK - 1) // _BLOCK):
-        bad += _element_block(blk * _BLOCK, min(m, (blk + 1) * _BLOCK), x, v, tets, B, vol, mat, fl, eps_p_in,
-                              F_o, eps_o, nu_o, ep_o, ee_o, sig_o, sp_o, sm_o, f_o, fp_o, fm_o, pw_o)
-    return bad
-
-
 def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray | None, tets: np.ndarray,
                   material: Material, plastic_strain: np.ndarray | None = None, *, viscosity: bool = True,
                   plasticity: bool = True, split: bool = False, out: dict | None = None) -> ElementState:
@@ -266,12 +253,12 @@ def evaluate_mesh(B: np.ndarray, vol: np.ndarray, x: np.ndarray, v: np.ndarray |
     mat = np.array([material.lam, material.mu, material.phi, material.psi, material.elastic_limit,
                     material.plastic_limit], dtype=float)
     flags = np.array([fl.viscous, fl.update, fl.given, fl.split])
-    kernel = _element_kernel if _parallel(m) else _element_kernel_serial
-    bad = kernel(np.ascontiguousarray(x, dtype=float),
-                 np.ascontiguousarray(np.zeros((1, 3)) if v is None else v, dtype=float),
-                 np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float),
-                 np.ascontiguousarray(vol, dtype=float), mat, flags, eps_p_in, *arg,
-                 np.empty(0) if o["pw"] is None else o["pw"])  # type: ignore[call-arg]
+    args = (np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(np.zeros((1, 3)) if v is None else v, dtype=float),
+            np.ascontiguousarray(tets), np.ascontiguousarray(B, dtype=float), np.ascontiguousarray(vol, dtype=float),
+            mat, flags, eps_p_in, *arg, np.empty(0) if o["pw"] is None else o["pw"])
+    # small meshes in one thread: every element's rows depend on that element alone, so one block of all of
+    # them gives the bits the parallel blocks give (see _PARALLEL_MIN)
+    bad = _element_kernel(*args) if _parallel(m) else _element_block(0, m, *args)
     return ElementState(**nd.finish(o, fl, bad))
 
 @njit(cache=True)
@@ -527,7 +514,7 @@ def warm_up() -> dict:
         g.separation_eigenpairs(es.forces_tensile, es.forces_compressive)
         element_step_bounds(x * 1.01, tets, B, mat, np.zeros((copies, 3, 3)))
     seconds = time.perf_counter() - t0
-    kernels = (_element_kernel, _element_kernel_serial, _gather, _gather_range, _separation_kernel,
+    kernels = (_element_kernel, _element_block, _gather, _gather_range, _separation_kernel,
                _separation_block, _bounds_kernel, _bounds_block)
     hits = sum(sum(k.stats.cache_hits.values()) for k in kernels)
     return {"seconds": seconds, "source": "on-disk cache" if hits else "compiled",
