@@ -208,3 +208,29 @@ def deformed_mesh(mesh_name: str, seed: int, rest: int = 0):
     eps_p = 0.02 * rng.standard_normal((m.n_elements, 3, 3))
     eps_p = 0.5 * (eps_p + np.swapaxes(eps_p, 1, 2))
     return m, x, v, eps_p - np.trace(eps_p, axis1=1, axis2=2)[:, None, None] * np.eye(3) / 3
+
+
+# ---- the small scenes several test files start from ------------------------------------------------
+#: The coarse bar of the run tests (1 m long, one element size h = 0.1 m across its 0.1 m side).
+SMALL_BOX = "box = { size = [1.0, 0.2, 0.1], h = 0.1 }"
+
+
+def run_scene_text(name: str = "small", mesh: str = SMALL_BOX, bc_group: str = "xmax") -> str:
+    """A small, quick scene to run: ``mesh``, the brittle demo material, 2 ms in 2 frames, no pictures,
+    the nodes of ``bc_group`` pulled at 0.1 m/s along x (the run-directory and life-cycle tests)."""
+    return (f'\n[scene]\nname = "{name}"\n[mesh]\n{mesh}\n[material]\npreset = "demo_brittle"\n'
+            f'[time]\nduration = 0.002\nframes = 2\n[output]\npictures = false\n'
+            f'[[bc]]\ntype = "velocity"\nnodes = {{ group = "{bc_group}" }}\nvalue = [0.1, 0.0, 0.0]\n')
+
+
+def bar_scene(material: str = 'preset = "demo_brittle"', name: str = "ok") -> str:
+    """The head of the scene-parsing tests' scenes: ``[scene]`` named ``name``, the committed bar mesh
+    (``file = "bar.msh"``, beside the scene) and a ``[material]`` table of the lines ``material``; text
+    appended to it continues the material table (a later ``[table]`` header starts another)."""
+    return f'[scene]\nname = "{name}"\n\n[mesh]\nfile = "bar.msh"\n\n[material]\n{material}\n'
+
+
+#: The opening of the sweep tests' sweeps: bar_pull shortened to a 0.4 m bar, one frame, no output files;
+#: a sweep appends its own ``[set]`` lines, ``[grid]``/``[zip]`` and ``[results]``.
+TINY_SWEEP_HEAD = ('[sweep]\nname = "tiny"\nscene = "bar_pull"\n\n[set]\n"output.vtu" = false\n'
+                   '"output.pictures" = false\n"time.frames" = 1\n"mesh.box.size" = [0.4, 0.1, 0.1]\n')

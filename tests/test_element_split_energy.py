@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from helpers import U, committed_mesh, fd_gradient, regular_tet, rotation
+from helpers import U, committed_mesh, deformed_mesh, fd_gradient, regular_tet, rotation
 
 from ductile import element as el
 from ductile.material import Material
@@ -28,13 +28,9 @@ SPLIT_RTOL = 1e-13
 
 
 def _deformed(mesh_name: str, seed: int):
-    m = committed_mesh(mesh_name)
-    rng = np.random.default_rng(seed)
-    X = m.points
-    Y = (X - X.mean(0)) / np.ptp(X, axis=0).max()
-    x = X + 0.1 * np.ptp(X, axis=0).max() * np.sin(Y @ rng.standard_normal((3, 3)) * 3 + rng.uniform(0, 6, 3))
-    v = rng.standard_normal((len(X), 3))
-    return m, x, v
+    """A committed mesh, a random smooth deformation and random velocities (helpers.deformed_mesh: x and v
+    are its first draws, the plastic strain it draws after them is dropped)."""
+    return deformed_mesh(mesh_name, seed)[:3]
 
 
 @pytest.mark.parametrize("mesh_name", ["bar.msh", "sphere.msh"])

@@ -19,24 +19,9 @@ import numpy as np
 import pytest
 
 from ductile.output.ownership import MARKER
+from helpers import run_scene_text
 
-SCENE = """
-[scene]
-name = "life"
-[mesh]
-box = { size = [1.0, 0.2, 0.2], h = 0.1 }
-[material]
-preset = "demo_brittle"
-[time]
-duration = 0.002
-frames = 2
-[output]
-pictures = false
-[[bc]]
-type = "velocity"
-nodes = { group = "xmax" }
-value = [0.1, 0.0, 0.0]
-"""
+SCENE = run_scene_text("life", "box = { size = [1.0, 0.2, 0.2], h = 0.1 }")
 
 #: The child: the command line, with a fault at the first final write of ``target``.
 CHILD = r"""

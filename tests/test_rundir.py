@@ -15,35 +15,18 @@ import pytest
 
 from ductile.errors import CommandError
 from ductile.scene import build_simulation
+from helpers import SMALL_BOX, run_scene_text
 
 MARKER = ".ductile-run"  # the contract: the marker's name (ductile.output.ownership.MARKER)
 
 RUN = [sys.executable, "-m", "ductile", "run"]
 
-#: A small, quick scene (coarse bar, 2 frames, no pictures); {name}, {bc_group}, {mesh} are filled in.
-SCENE = """
-[scene]
-name = "{name}"
-[mesh]
-{mesh}
-[material]
-preset = "demo_brittle"
-[time]
-duration = 0.002
-frames = 2
-[output]
-pictures = false
-[[bc]]
-type = "velocity"
-nodes = {{ group = "{bc_group}" }}
-value = [0.1, 0.0, 0.0]
-"""
-BOX = "box = { size = [1.0, 0.2, 0.1], h = 0.1 }"
+BOX = SMALL_BOX
 
 
 def scene(tmp_path: Path, name="small", bc_group="xmax", mesh=BOX, file="scene.toml") -> Path:
     p = tmp_path / file
-    p.write_text(SCENE.format(name=name, bc_group=bc_group, mesh=mesh))
+    p.write_text(run_scene_text(name, mesh, bc_group))
     return p
 
 

@@ -10,18 +10,9 @@ from ductile import preset
 from ductile.io import read_mesh
 from ductile.loads import PrescribedVelocity
 from ductile.scene import DEFAULT_SCENE, SceneError, build_simulation, builtin_scenes, load_scene, parse_scene
+from helpers import bar_scene
 
-GOOD = textwrap.dedent("""\
-    [scene]
-    name = "t"
-
-    [mesh]
-    file = "bar.msh"
-
-    [material]
-    preset = "demo_brittle"
-    psi = 5.0
-
+GOOD = bar_scene('preset = "demo_brittle"\npsi = 5.0', name="t") + textwrap.dedent("""
     [time]
     duration = 0.001
     frames = 1

@@ -14,17 +14,9 @@ from ductile.io import read_mesh
 from ductile.loads import Fixed, Group, PrescribedDisplacement, PrescribedVelocity
 from ductile.scene import SceneError, build_simulation, load_scene, parse_scene
 from ductile.simulation import Simulation
+from helpers import bar_scene
 
-BASE = textwrap.dedent("""\
-    [scene]
-    name = "ok"
-
-    [mesh]
-    file = "bar.msh"
-
-    [material]
-    preset = "demo_brittle"
-    """)
+BASE = bar_scene()
 
 
 @pytest.mark.parametrize("name", ["..", ".", "../../escaped", "a/b", "a\\\\b", ""])

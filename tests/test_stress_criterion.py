@@ -1,7 +1,6 @@
 """The stress criterion (docs/method.md §16): the c = 1/3 identity, the model's decision, scenes, oracle."""
 
 import math
-import textwrap
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from ductile.physics import evaluate
 from ductile.scene import SceneError, parse_scene
 from ductile.state import State
 from ductile_verification.common import committed_mesh, random_rotation
+from helpers import bar_scene
 
 MAT = Material(lam=1e6, mu=1e6, density=1000.0, fracture_stress=1e4)
 
@@ -114,17 +114,7 @@ def test_the_force_criterion_ignores_the_fracture_stress_and_infinite_fracture_s
     assert FractureModel(st, unbreakable, {"criterion": "stress"}).step(st, es, 0, 0.0) == []
 
 
-BASE = textwrap.dedent("""\
-    [scene]
-    name = "ok"
-
-    [mesh]
-    file = "bar.msh"
-
-    [material]
-    lambda = 1e6
-    mu = 1e6
-    """)
+BASE = bar_scene("lambda = 1e6\nmu = 1e6")
 
 
 def test_scene_keys_of_the_stress_criterion_are_parsed():

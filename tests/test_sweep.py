@@ -27,17 +27,9 @@ from ductile.sweep import SweepError, load_sweep, parse_sweep  # noqa: E402
 from ductile.sweep.driver import run_serial, run_sweep  # noqa: E402
 from ductile.sweep.plot import plot_table  # noqa: E402
 from ductile.sweep.table import read_table  # noqa: E402
+from helpers import TINY_SWEEP_HEAD  # noqa: E402
 
-SWEEP = """\
-[sweep]
-name = "tiny"
-scene = "bar_pull"
-
-[set]
-"output.vtu" = false
-"output.pictures" = false
-"time.frames" = 1
-"mesh.box.size" = [0.4, 0.1, 0.1]
+SWEEP = TINY_SWEEP_HEAD + """\
 
 [grid]
 "mesh.box.h" = [0.1, 0.07]

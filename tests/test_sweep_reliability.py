@@ -34,17 +34,9 @@ from ductile.sweep.directory import SWEEP_MARKER, SweepDirectory  # noqa: E402
 from ductile.sweep.driver import run_serial  # noqa: E402
 from ductile.sweep.plot import column_unit, plot_table  # noqa: E402
 from ductile.sweep.table import read_table, write_table  # noqa: E402
+from helpers import TINY_SWEEP_HEAD  # noqa: E402
 
-TINY = """\
-[sweep]
-name = "tiny"
-scene = "bar_pull"
-
-[set]
-"output.vtu" = false
-"output.pictures" = false
-"time.frames" = 1
-"mesh.box.size" = [0.4, 0.1, 0.1]
+TINY = TINY_SWEEP_HEAD + """\
 "mesh.box.h" = 0.1
 
 [grid]
