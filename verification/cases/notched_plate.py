@@ -26,9 +26,8 @@ from ..registry import Check, Context, Outcome, case
 from ..studies import notched_plate as study
 
 #: the cohesive crack faces of the fracture-energy model (``[fracture] cohesive = true``, material
-#: ``fracture_energy = study.G_C``); False runs the papers' model (a build without the cohesive
-#: model refuses True with its parameter error)
-COHESIVE = False
+#: ``fracture_energy = study.G_C``); False runs the papers' model
+COHESIVE = True
 #: averaging radius of the stress criterion [m] (None: the scene's, 0 = the local criterion)
 AVERAGING_RADIUS: float | None = None
 

@@ -283,12 +283,29 @@ def _advance(sim, hook: _GripForce, stop_after: float, after_first_crack: float 
     return "", check, t_sep
 
 
-def _measure(sim, hook: _GripForce) -> dict[str, Any]:
-    """Crack, fragments and energy at the end of a run."""
+def _open_faces(sim) -> tuple[np.ndarray, np.ndarray]:
+    """With cohesive faces: the crack faces and, per face, the fraction of its points past ``delta_c`` (the
+    open, traction-free crack, ``CohesiveInterface.areas``); faces still bonded carry the stress like the
+    material around them and are not crack. Without: every crack face, weight 1."""
     s, m = sim.state, sim.model
-    tri = m.crack_faces(s)
-    crack = crack_orientation(s.rest, tri, AXIS)
+    if sim.cohesive is None:
+        tri = m.crack_faces(s)
+        return tri, np.ones(len(tri))
+    ifc = sim.cohesive
+    return ifc.faces, (ifc.kappa >= ifc.law.delta_c).reshape(-1, 3).mean(axis=1)
+
+
+def _measure(sim, hook: _GripForce) -> dict[str, Any]:
+    """Crack, fragments and energy at the end of a run (with cohesive faces: the open crack, and the
+    inserted area beside it)."""
+    s, m = sim.state, sim.model
+    tri, open_ = _open_faces(sim)
     area, ang = face_angles(s.rest, tri)
+    area = area * open_
+    crack = crack_orientation(s.rest, tri, AXIS)
+    inserted = crack["area"]
+    crack["area"] = float(area.sum() / 2)
+    crack["angle_deg"] = float((ang * area).sum() / area.sum()) if area.sum() > 0 else math.nan
     lig = (PLATE["W"] - PLATE["a"]) * PLATE["B"]
     fr = fragments(s)
     vol = fr["volume"] / fr["volume"].sum()
@@ -300,6 +317,7 @@ def _measure(sim, hook: _GripForce) -> dict[str, Any]:
     return {"peak_force": float(f[k]) if len(f) else math.nan,
             "peak_opening": float(hook.rows[k][1]) if len(f) else math.nan,
             "crack_area": crack["area"], "crack_area_over_ligament": crack["area"] / lig,
+            "inserted_area_over_ligament": inserted / lig,
             "crack_faces": crack["faces"], "mean_angle_deg": crack["angle_deg"],
             "within_15_deg": float(area[ang <= MODE_I_ANGLE].sum() / area.sum()) if len(area) else math.nan,
             "fragments": int(fr["count"]), "fragments_over_1pct": int(np.sum(vol > 0.01)),
