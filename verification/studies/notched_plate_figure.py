@@ -1,0 +1,74 @@
+"""The report figure of the notched plate with cohesive faces, from the grip-force histories of the study's runs.
+
+Each run's history is the JSON its hook recorded (``{"rows": [[t, grip opening, grip force], ...]}``:
+:class:`verification.studies.notched_plate._GripForce`, the ledger's constraint work over the grips'
+opening)::
+
+    python -m verification.studies.notched_plate_figure H1=FORCE1.json H2=FORCE2.json ... -o FIGURE.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from . import notched_plate as study
+
+
+def force_history(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """Grip opening [m] and grip force [N] of one run's recorded rows."""
+    rows = np.array(json.load(open(path, encoding="utf-8"))["rows"], dtype=float).reshape(-1, 3)
+    return rows[:, 1], rows[:, 2]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("runs", nargs="+", metavar="H=FORCE.json")
+    ap.add_argument("-o", "--out", required=True)
+    ap.add_argument("--free", nargs="*", default=[], metavar="H=PEAK", help="peaks of free-face runs [N]")
+    ap.add_argument("--lefm-clamped", type=float, default=None, metavar="P",
+                    help="the clamped plate's LEFM peak [N] (study.clamped_geometry_factor; slow to compute)")
+    a = ap.parse_args(argv)
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2))
+    peaks = []
+    for item in a.runs:
+        h, path = item.split("=", 1)
+        x, f = force_history(path)
+        peaks.append((float(h), float(f.max())))
+        ax.plot(1e3 * x, f, lw=1.0, label=f"h = {1e3 * float(h):g} mm, peak {f.max():.1f} N")
+    lefm = study.lefm_estimate(5e6, 0.3, study.G_C, 1e5)
+    lines = [(lefm["plane_stress"]["peak_force"], "LEFM, Tada f (free ends), plane stress", "gray")]
+    if a.lefm_clamped is not None:
+        lines.append((a.lefm_clamped, "LEFM, clamped f, plane stress", "black"))
+    for p_, what, color in lines:
+        for axis in (ax, bx):
+            axis.axhline(p_, color=color, ls=":", lw=1.0, label=f"{what}: {p_:.1f} N")
+    ax.set_xlabel("grip opening [mm]")
+    ax.set_ylabel("grip force [N]")
+    ax.set_title(f"notched plate, cohesive faces (G_c = {study.G_C:g} J/m^2)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    hs, ps = zip(*sorted(peaks))
+    bx.plot(1e3 * np.array(hs), ps, "o-", label="peak, cohesive faces")
+    if a.free:
+        fh, fp = zip(*sorted((float(s.split("=")[0]), float(s.split("=")[1])) for s in a.free))
+        bx.plot(1e3 * np.array(fh), fp, "s--", label="peak, free faces (papers' model)")
+    bx.set_xlabel("element size h [mm]")
+    bx.set_ylabel("peak grip force [N]")
+    bx.set_title("peak force under refinement")
+    bx.grid(True, alpha=0.3)
+    bx.legend(fontsize=7)
+    bx.set_ylim(bottom=0)
+    fig.tight_layout()
+    fig.savefig(a.out, dpi=130)
+    print("peaks", peaks, "lefm (free ends, plane stress)", lefm["plane_stress"]["peak_force"])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
