@@ -3,7 +3,7 @@
 ``notched_plate_convergence``: the notched plate (0.24 x 0.1 x 0.04 m, slot
 0.05 m deep, clamped grips pulling slowly along x, demo_brittle,
 ``fracture_stress`` 1e5 Pa, criterion ``"stress"``) on four gmsh meshes of
-``meshes/notched_plate.geo`` (h = 18, 13, 10, 7 mm), measured by
+``verification/validation/notched_plate.geo`` (h = 18, 13, 10, 7 mm), measured by
 :mod:`verification.studies.notched_plate`. The checks are the mode-I targets
 of the fracture-energy model (cohesive crack faces, docs/method.md §16): with
 a fracture energy the peak grip force, the crack (one plane through the

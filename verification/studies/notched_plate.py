@@ -3,7 +3,7 @@
 The scene ``verification/validation/sent.toml`` (plate 0.24 x 0.1 x 0.04 m, a
 straight slot a = 0.05 m deep from the long edge at mid-length, clamped grips
 pulling along x at 0.04 m/s each, demo_brittle, ``fracture_stress`` 1e5 Pa,
-criterion ``"stress"``) on gmsh meshes of ``meshes/notched_plate.geo`` with
+criterion ``"stress"``) on gmsh meshes of ``verification/validation/notched_plate.geo`` with
 uniform element sizes ``h`` (:data:`LEVELS`, 18 to 7 mm). Measured per run
 (:func:`run_level`):
 
@@ -61,7 +61,6 @@ from ductile.fracture.fragments import crack_orientation, fragments
 from ductile.meshing import from_geo
 from ductile.scene import build_simulation, load_scene
 
-from ..common import MESHES
 
 __all__ = ["SCENE", "GEO", "LEVELS", "PLATE", "G_C", "tada_f", "brown_srawley_f", "lefm_estimate",
            "clamped_geometry_factor",
@@ -69,8 +68,8 @@ __all__ = ["SCENE", "GEO", "LEVELS", "PLATE", "G_C", "tada_f", "brown_srawley_f"
 
 #: the scene (``ductile_verification/validation/sent.toml`` in a wheel)
 SCENE = Path(__file__).resolve().parent.parent / "validation" / "sent.toml"
-#: the geometry (``ductile_verification/meshes`` in a wheel, ``meshes/`` in a checkout)
-GEO = MESHES / "notched_plate.geo"
+#: the geometry, beside the scene (``ductile_verification/validation`` in a wheel)
+GEO = SCENE.parent / "notched_plate.geo"
 #: element sizes of the mesh series [m]
 LEVELS = (0.018, 0.013, 0.01, 0.007)
 #: length between the grips, width W, thickness B, notch depth a [m] (notched_plate.geo)
