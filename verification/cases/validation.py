@@ -1,7 +1,12 @@
 """Validation against the classic fracture benchmarks, each a scene file in ``verification/validation/``.
 
+Every benchmark runs its scene file as it ships, with at most the mesh size
+and ``[fracture]`` keys replaced (:func:`scene_variant`): the cohesive column
+of a benchmark is the same run with ``fracture={"cohesive": True}`` once the
+model has it.
+
 ``validation_torsion``: brittle torsion of a circular cylinder (``torsion.toml``:
-R = 0.05 m, L = 0.2 m, h/R = 0.25, bottom fixed, top turned about the axis at
+R = 0.05 m, L = 0.2 m, bottom fixed, top turned about the axis at
 0.4 rad/s, quasi-static: the onset comes after 11 torsional wave transits).
 Saint-Venant torsion of a circular shaft has pure shear ``tau = G kappa r``,
 so the largest principal stress ``tau`` is greatest at the surface and acts
@@ -9,81 +14,275 @@ at 45 degrees to the axis: the crack starts when ``tau_max = fracture_stress``,
 at the torque ``T = pi R^3 sigma_f / 2``, with its normal at 45 degrees to the
 axis (chalk twisted at one end breaks along a helix; Timoshenko & Goodier,
 Theory of Elasticity, 3rd ed. 1970, §101). Measured with the averaged stress
-measure of the scene and, beside it, the local stress criterion
+measure of the scene on the mesh series ``TORSION_H`` (h/R = 0.5, 0.35, 0.25;
+the checks bind on h/R <= 0.35, about three elements across the radius)
+and, beside it on the finest, the local stress criterion
 (``averaging_radius = 0``): the torque on the turned end at the step before
-the first split (the internal forces on its nodes, moments about the axis)
-and the mean angle between the crack normals of the splits of the 2 ms after
-it and the axis.
+the first split (the internal forces on its nodes, moments about the axis),
+the mean angle between the split normals of the 2 ms after it and the axis,
+and the area-weighted mean angle of the crack faces then
+(:func:`ductile.fracture.fragments.crack_orientation`). The quick variant runs
+the coarsest checked mesh (h/R = 0.35), averaged measure only.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ductile import element as el
-from ductile.scene import build_simulation, load_scene
+from ductile.fracture.fragments import crack_orientation
+from ductile.scene import Scene, build_simulation, load_scene, scene_from_dict
+from ductile.simulation import Simulation
 
 from ..registry import Check, Context, Outcome, case
 
 #: the validation scenes (``ductile_verification/validation`` in a wheel)
 SCENES = Path(__file__).resolve().parent.parent / "validation"
-#: how long the crack is followed after the first split [s]
+#: how long the torsion crack is followed after the first split [s]
 AFTER_ONSET = 0.002
+#: torsion mesh series, element size h [m] for R = 0.05 m: h/R = 0.5, 0.35, 0.25 (634, 1,596, 4,109 tets)
+TORSION_H = (0.025, 0.0175, 0.0125)
+#: the torsion checks bind on the meshes with h <= this (h/R <= 0.35); h/R = 0.5 is reported beside them
+TORSION_H_CHECKED = 0.0175
 
 
-def _torque(sim, nodes: np.ndarray, axis: np.ndarray, point: np.ndarray) -> float:
+def scene_variant(name: str, mesh: dict[str, Any] | None = None,
+                  fracture: dict[str, Any] | None = None) -> Scene:
+    """A validation scene with some ``[mesh]`` entry keys and ``[fracture]`` keys replaced.
+
+    Parameters
+    ----------
+    name : str
+        Scene file stem in ``verification/validation/``.
+    mesh : dict, optional
+        Keys merged into the scene's single ``[mesh]`` entry (e.g. ``{"h": 0.02}``).
+    fracture : dict, optional
+        Keys merged into ``[fracture]`` (e.g. ``{"averaging_radius": 0.0}``, ``{"cohesive": True}``).
+
+    Returns
+    -------
+    Scene
+        Validated as a scene file is (an unknown key is refused the same way).
+    """
+    base = load_scene(SCENES / f"{name}.toml")
+    raw = copy.deepcopy(base.raw)
+    if mesh:
+        (kind,) = raw["mesh"].keys()
+        raw["mesh"][kind] = {**raw["mesh"][kind], **mesh}
+    if fracture:
+        raw["fracture"] = {**raw.get("fracture", {}), **fracture}
+    return scene_from_dict(raw, str(base.path), base=SCENES)
+
+
+def quiet_build(scene: Scene) -> Simulation:
+    """:func:`ductile.scene.build_simulation` with its warnings (coarse-mesh hints) silenced."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return build_simulation(scene)
+
+
+def n_splits(sim: Simulation) -> int:
+    """Number of fracture events that split elements so far."""
+    return sum(e.get("status") == "split" for e in sim.model.events)
+
+
+def _torque(sim: Simulation, nodes: np.ndarray, axis: np.ndarray, point: np.ndarray) -> float:
     """Torque the set's nodes exert on the rest of the body about the axis (minus the internal forces' moment)."""
     es = sim.evaluate()
     f = el.scatter(es.forces, sim.state.tets, sim.state.n_nodes)[nodes]
     return float(-(np.cross(sim.state.x[nodes] - point, f) @ axis).sum())
 
 
-def torsion_run(radius: float | None) -> dict:
-    """Run ``torsion.toml`` (averaging radius replaced when given) to 2 ms past the first split."""
-    scene = load_scene(SCENES / "torsion.toml")
-    fr = dict(scene.data["fracture"])
-    if radius is not None:
-        fr["averaging_radius"] = radius
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        sim = build_simulation(scene, fracture=fr)
+def torsion_run(h: float, fracture: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run ``torsion.toml`` with element size ``h`` (and ``[fracture]`` overrides) to 2 ms past the first split.
+
+    Returns the onset (time, torque, twist, step), the torque-twist history
+    (every 20th step before 0.8 of the predicted onset, every step after),
+    the split normals' angles to the axis, the crack faces' area-weighted
+    angle and the rest positions of the split nodes (the crack picture).
+    """
+    sim = quiet_build(scene_variant("torsion", mesh={"h": h}, fracture=fracture))
     grip = next(c for c in sim.conditions if c.name == "grip")
     nodes, axis, point = grip.nodes(sim.state), np.array([0.0, 0.0, 1.0]), np.zeros(3)
     m = sim.material
     R, L = 0.05, 0.2
     t_pred = m.fracture_stress * L / (m.mu * R) / grip.angular_velocity  # ramp: + ramp_time / 2
-    torque, onset = [math.nan], None
+    hist: list[tuple[float, float]] = []
+    onset: dict[str, Any] | None = None
     while sim.state.t < sim.duration and (onset is None or sim.state.t < onset["t"] + AFTER_ONSET):
-        if sim.state.t > 0.8 * t_pred and onset is None:
-            torque.append(_torque(sim, nodes, axis, point))
-        n_split = sum(e.get("status") == "split" for e in sim.model.events)
+        if onset is None and (sim.state.t > 0.8 * t_pred or sim.state.step % 20 == 0):
+            hist.append((grip.theta(sim.state.t), _torque(sim, nodes, axis, point)))
+        before = n_splits(sim)
         sim.step(1)
-        if onset is None and sum(e.get("status") == "split" for e in sim.model.events) > n_split:
-            onset = {"t": sim.state.t, "torque": torque[-1], "theta": grip.theta(sim.state.t), "step": sim.state.step}
+        if onset is None and n_splits(sim) > before:
+            onset = {"t": sim.state.t, "torque": hist[-1][1], "theta": hist[-1][0], "step": sim.state.step}
+    if onset is None:
+        onset = {"t": math.nan, "torque": math.nan, "theta": math.nan, "step": sim.state.step}
     splits = [e for e in sim.model.events if e.get("status") == "split"]
     angles = [math.degrees(math.acos(min(1.0, abs(float(np.dot(e["normal"], axis)))))) for e in splits]
-    return {"onset": onset, "splits": len(splits), "events": len(sim.model.events),
+    faces = sim.model.crack_faces(sim.state)
+    return {"h": h, "onset": onset, "splits": len(splits), "events": len(sim.model.events),
             "angles_deg": angles, "mean_angle_deg": float(np.mean(angles)) if angles else math.nan,
-            "steps": sim.state.step, "elements": sim.state.n_elements,
+            "crack": crack_orientation(sim.state.rest, faces, axis),
+            "face_angles_deg": _face_angles(sim.state.rest, faces, axis),
+            "split_positions": [sim.state.rest[e["node"]].tolist() for e in splits],
+            "history": hist, "steps": sim.state.step, "elements": int(sim.state.n_elements),
+            "initial_elements": int(sim.model.initial_elements),
             "torque_pred": math.pi * R ** 3 * m.fracture_stress / 2,
-            "theta_pred": m.fracture_stress * L / (m.mu * R)}
+            "theta_pred": m.fracture_stress * L / (m.mu * R), "stiffness_pred": m.mu * math.pi * R ** 4 / 2 / L}
+
+
+def _face_angles(points: np.ndarray, tri: np.ndarray, axis: np.ndarray) -> list[list[float]]:
+    """Angle [deg] of each crack face's normal to ``axis`` and its area [m^2] (one side: each face counted once)."""
+    if len(tri) == 0:
+        return []
+    P = np.asarray(points)[tri]
+    cr = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+    a = np.linalg.norm(cr, axis=1)
+    ang = np.degrees(np.arccos(np.clip(np.abs(cr @ axis) / np.maximum(a, 1e-300), 0.0, 1.0)))
+    return [[float(x), float(y) / 4] for x, y in zip(ang, a)]  # area / 2 per face, halved for the two sides
+
+
+def torsion_figure(series: list[dict[str, Any]], local: dict[str, Any]):
+    """Torque-twist curves with the onsets, the crack unrolled on the surface, and the crack-face angles."""
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4.4))
+    ax = axs[0]
+    ref = series[-1]
+    th = np.linspace(0.0, 1.15 * ref["theta_pred"], 2)
+    ax.plot(th, ref["stiffness_pred"] * th, "k:", lw=1, label="Saint-Venant $T = GJ\\theta/L$")
+    ax.axhline(ref["torque_pred"], color="k", lw=1, ls="--", label="$\\pi R^3\\sigma_f/2$")
+    for r in series + [local]:
+        hh = np.asarray(r["history"])
+        lab = f"h/R = {r['h'] / 0.05:.2f}" + (", local" if r is local else ", averaged")
+        (ln,) = ax.plot(hh[:, 0], hh[:, 1], lw=1.2, ls="-." if r is local else "-", label=lab)
+        ax.plot(r["onset"]["theta"], r["onset"]["torque"], "o", color=ln.get_color())
+    ax.set(xlabel="twist of the top [rad]", ylabel="torque on the top [N m]", title="onset (dots): first split")
+    ax.legend(fontsize=7)
+    ax = axs[1]
+    p = np.asarray(ref["split_positions"]).reshape(-1, 3)
+    if len(p):
+        ang = np.arctan2(p[:, 1], p[:, 0])
+        phi = np.angle(np.exp(1j * (ang - np.angle(np.exp(1j * ang).mean()))))  # about the mean direction
+        sc = ax.scatter(0.05 * phi, p[:, 2], c=np.hypot(p[:, 0], p[:, 1]) / 0.05, s=10, cmap="viridis")
+        fig.colorbar(sc, ax=ax, label="r / R")
+        s0, z0 = 0.05 * phi.mean(), p[:, 2].mean()
+        for sgn in (1, -1):
+            ax.plot([s0 - 0.06, s0 + 0.06], [z0 - sgn * 0.06, z0 + sgn * 0.06], "k--", lw=0.8)
+    ax.set(xlabel="R phi [m] (surface unrolled)", ylabel="z [m]", aspect="equal",
+           title=f"split nodes, h/R = {ref['h'] / 0.05:.2f}; dashed: 45 deg")
+    ax = axs[2]
+    for r in (ref, local):
+        fa = np.asarray(r["face_angles_deg"]).reshape(-1, 2)
+        ax.hist(fa[:, 0], bins=np.arange(0, 91, 5), weights=fa[:, 1] / max(fa[:, 1].sum(), 1e-300), alpha=0.6,
+                label=f"{'local' if r is local else 'averaged'}: mean {r['crack']['angle_deg']:.1f} deg")
+    ax.axvline(45.0, color="k", ls="--", lw=1)
+    ax.set(xlabel="crack-face normal to the axis [deg]", ylabel="area fraction",
+           title=f"crack faces 2 ms after onset, h/R = {ref['h'] / 0.05:.2f}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
 
 
 @case("validation_torsion", "brittle torsion of a cylinder (torsion.toml): onset torque vs pi R^3 sigma_f / 2 "
-      "and crack normal at 45 degrees to the axis, averaged stress measure; the local criterion beside it",
+      "and crack normal at 45 degrees to the axis, averaged stress measure on 3 meshes; the local criterion "
+      "beside it",
       checks=[Check("onset_torque_rel_err", 0.05,
-                    "the benchmark's target with the averaged stress measure; quasi-static loading (11 wave "
-                    "transits to onset) leaves a dynamic error of well under 1 %"),
+                    "the benchmark's target with the averaged stress measure, on the meshes with h/R <= 0.35 "
+                    "(three elements across the radius; h/R = 0.5 is reported, not checked); quasi-static "
+                    "loading (11 wave transits to onset) leaves a dynamic error of well under 1 %"),
               Check("crack_angle_err_deg", 5.0,
                     "the benchmark's target: the largest principal stress of torsion acts at 45 degrees to "
-                    "the axis; the mean over the first splits"),
-              ], quick=False)
+                    "the axis; the area-weighted mean over the crack faces 2 ms after onset, same meshes"),
+              ], quick=True)
 def validation_torsion(ctx: Context) -> Outcome:
-    avg, loc = torsion_run(None), torsion_run(0.0)
-    measured = {"onset_torque_rel_err": abs(avg["onset"]["torque"] / avg["torque_pred"] - 1.0),
-                "crack_angle_err_deg": abs(avg["mean_angle_deg"] - 45.0)}
-    return Outcome(measured=measured, details={"averaged": avg, "local": loc})
+    hs = [TORSION_H_CHECKED] if ctx.quick else list(TORSION_H)
+    series = [torsion_run(h) for h in hs]
+    checked = [r for r in series if r["h"] <= TORSION_H_CHECKED]
+    measured = {"onset_torque_rel_err": max(abs(r["onset"]["torque"] / r["torque_pred"] - 1.0) for r in checked),
+                "crack_angle_err_deg": max(abs(r["crack"]["angle_deg"] - 45.0) for r in checked)}
+    if ctx.quick:
+        return Outcome(measured=measured, details={"averaged": series})
+    local = torsion_run(hs[-1], {"averaging_radius": 0.0})
+    return Outcome(measured=measured, details={"averaged": series, "local": local},
+                   figure=torsion_figure(series, local))
+
+
+# ---- Brazilian disc ------------------------------------------------------------------------------------
+#: Brazilian disc mesh series, element size h [m] for D = 0.1 m: D/h = 8, 10, 13.3
+BRAZIL_H = (0.0125, 0.01, 0.0075)
+#: the Brazilian checks bind on the two finest meshes of the three (as the Kalthoff-Winkler target does)
+BRAZIL_H_CHECKED = 0.01
+#: how long the disc is followed after the first split at most [s] (it stops earlier once the load halves)
+BRAZIL_AFTER_ONSET = 0.0015
+#: half-angle of the jaws' arc in brazilian.toml [rad] (y >= R cos alpha)
+JAW_ALPHA = math.acos(0.04924 / 0.05)
+
+
+def hondros_factor(alpha: float) -> float:
+    """Centre tension of a disc under pressure over two arcs ``2 alpha``, over the point-load value ``2P/(pi D t)``.
+
+    Hondros (1959): along the loaded diameter at the centre,
+    ``sigma = (2 P / (pi D t)) (sin 2 alpha - alpha) / alpha`` with the load
+    ``P = 2 alpha R t p`` of a radial pressure ``p``; 1 as ``alpha -> 0``.
+    """
+    return (math.sin(2 * alpha) - alpha) / alpha
+
+
+def _jaw_load(sim: Simulation, nodes: np.ndarray) -> float:
+    """Load the disc puts on the jaw's nodes along +y [N] (the internal forces on them)."""
+    es = sim.evaluate()
+    return float(el.scatter(es.forces, sim.state.tets, sim.state.n_nodes)[nodes, 1].sum())
+
+
+def brazilian_run(h: float, fracture: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run ``brazilian.toml`` with element size ``h`` until the load halves after the first split (or 1.5 ms).
+
+    Returns the load history (jaw closure, load), the peak and onset loads,
+    the indirect tensile strength ``2 P_max / (pi D t)`` over the fracture
+    stress, and the crack faces' distances from the loaded diameter (the
+    plane x = 0, rest coordinates).
+    """
+    sim = quiet_build(scene_variant("brazilian", mesh={"h": h}, fracture=fracture))
+    jaw = next(c for c in sim.conditions if c.name == "top_jaw")
+    nodes = jaw.nodes(sim.state)
+    R, t_disc, sf = 0.05, 0.02, sim.material.fracture_stress
+    p_pred = math.pi * 2 * R * t_disc * sf / 2
+    hist: list[tuple[float, float]] = []
+    onset: dict[str, Any] | None = None
+    load = 0.0
+    while sim.state.t < sim.duration:
+        if load > 0.7 * p_pred or sim.state.step % 10 == 0:
+            load = _jaw_load(sim, nodes)
+            hist.append((sim.state.t, load))
+        before = n_splits(sim)
+        sim.step(1)
+        if onset is None and n_splits(sim) > before:
+            onset = {"t": sim.state.t, "load": load, "step": sim.state.step}
+        if onset is not None and (load < 0.5 * max(p for _, p in hist) or sim.state.t > onset["t"] + BRAZIL_AFTER_ONSET):
+            break
+    peak = max(p for _, p in hist)
+    faces = sim.model.crack_faces(sim.state)
+    P = sim.state.rest[faces]
+    area = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+    dist = np.abs(P.mean(axis=1)[:, 0])
+    offset = float((dist * area).sum() / area.sum()) if len(faces) else math.nan
+    splits = [e for e in sim.model.events if e.get("status") == "split"]
+    return {"h": h, "elements": int(sim.model.initial_elements), "steps": sim.state.step,
+            "onset": onset, "peak_load": peak, "load_pred": p_pred,
+            "strength_ratio": 2 * peak / (math.pi * 2 * R * t_disc) / sf,
+            "onset_ratio": 2 * onset["load"] / (math.pi * 2 * R * t_disc) / sf if onset else math.nan,
+            "hondros_factor": hondros_factor(JAW_ALPHA),
+            "crack_offset_over_D": offset / (2 * R), "crack_area": float(area.sum() / 2),
+            "crack_within_5pc": float(area[dist <= 0.05 * 2 * R].sum() / max(area.sum(), 1e-300)),
+            "splits": len(splits), "events": len(sim.model.events),
+            "split_positions": [sim.state.rest[e["node"]].tolist() for e in splits],
+            "face_centroids": P.mean(axis=1)[:, :2].tolist(),
+            "history": [(2 * 0.025 * t, p) for t, p in hist]}
