@@ -286,3 +286,65 @@ def brazilian_run(h: float, fracture: dict[str, Any] | None = None) -> dict[str,
             "split_positions": [sim.state.rest[e["node"]].tolist() for e in splits],
             "face_centroids": P.mean(axis=1)[:, :2].tolist(),
             "history": [(2 * 0.025 * t, p) for t, p in hist]}
+
+
+def _disc_panel(ax, r: dict[str, Any], label: str) -> None:
+    """Crack-face centroids of one Brazilian run in the disc's plane, with the jaws and the 5 % band."""
+    ph = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(0.05 * np.cos(ph), 0.05 * np.sin(ph), "k", lw=0.8)
+    a = np.linspace(-JAW_ALPHA, JAW_ALPHA, 20) + np.pi / 2
+    for sgn in (1, -1):
+        ax.plot(0.05 * np.cos(a), sgn * 0.05 * np.sin(a), color="tab:red", lw=4, solid_capstyle="butt")
+    ax.axvspan(-0.005, 0.005, color="0.85", zorder=0, label="|x| <= 0.05 D")
+    c = np.asarray(r["face_centroids"]).reshape(-1, 2)
+    ax.plot(c[:, 0], c[:, 1], ".", ms=3, label="crack faces (centroids)")
+    ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]",
+           title=f"{label}, D/h = {0.1 / r['h']:.0f}: mean |x| = {100 * r['crack_offset_over_D']:.1f} % D")
+    ax.legend(fontsize=7, loc="lower right")
+
+
+def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any]):
+    """Load against jaw closure per mesh with the splitting load, and the crack in the disc's plane."""
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4.6))
+    ax = axs[0]
+    pf = series[0]["load_pred"]
+    ax.axhline(pf, color="k", ls="--", lw=1, label="$\\pi D t \\sigma_f / 2$")
+    ax.axhline(pf / series[0]["hondros_factor"], color="k", ls=":", lw=1, label="same, Hondros' 20-deg arc")
+    ax.axhspan(0.9 * pf, 1.1 * pf, color="0.9", zorder=0, label="target +- 10 %")
+    for r in series + [local]:
+        hh = np.asarray(r["history"])
+        lab = f"D/h = {0.1 / r['h']:.1f}" + (", local" if r is local else ", averaged")
+        (ln,) = ax.plot(1e3 * hh[:, 0], hh[:, 1], ls="-." if r is local else "-", lw=1.2, label=lab)
+        if r["onset"]:
+            ax.plot(1e3 * 2 * 0.025 * r["onset"]["t"], r["onset"]["load"], "o", color=ln.get_color())
+    lo = min(1e3 * np.asarray(r["history"])[-1, 0] for r in series) * 0.8
+    ax.set(xlim=(lo, None), ylim=(0.7 * pf, 1.3 * pf), xlabel="jaw closure [mm]", ylabel="load P [N]",
+           title="load (dots: first split)")
+    ax.legend(fontsize=7)
+    _disc_panel(axs[1], series[-1], "averaged")
+    _disc_panel(axs[2], local, "local")
+    fig.tight_layout()
+    return fig
+
+
+@case("validation_brazilian", "Brazilian disc (brazilian.toml): indirect tensile strength 2 P_max / (pi D t) vs "
+      "fracture_stress and the crack on the loaded diameter, averaged stress measure on 3 meshes; the local "
+      "criterion beside it",
+      checks=[Check("strength_rel_err", 0.10,
+                    "the benchmark's target (peak load over the first 1.5 ms of cracking), on the two finest "
+                    "meshes of three (D/h = 10, 13.3); Hondros' solution for the jaws' 20-degree arc puts the "
+                    "centre stress 4 % below 2 P / (pi D t), inside the bound"),
+              Check("crack_offset_over_D", 0.05,
+                    "the benchmark's target: the crack faces' area-weighted mean distance from the loaded "
+                    "diameter, over D, same meshes"),
+              ], quick=False)
+def validation_brazilian(ctx: Context) -> Outcome:
+    series = [brazilian_run(h) for h in BRAZIL_H]
+    checked = [r for r in series if r["h"] <= BRAZIL_H_CHECKED]
+    measured = {"strength_rel_err": max(abs(r["strength_ratio"] - 1.0) for r in checked),
+                "crack_offset_over_D": max(r["crack_offset_over_D"] for r in checked)}
+    local = brazilian_run(BRAZIL_H[-1], {"averaging_radius": 0.0})
+    return Outcome(measured=measured, details={"averaged": series, "local": local},
+                   figure=brazilian_figure(series, local))
