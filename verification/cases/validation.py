@@ -348,3 +348,132 @@ def validation_brazilian(ctx: Context) -> Outcome:
     local = brazilian_run(BRAZIL_H[-1], {"averaging_radius": 0.0})
     return Outcome(measured=measured, details={"averaged": series, "local": local},
                    figure=brazilian_figure(series, local))
+
+
+# ---- crack speed ---------------------------------------------------------------------------------------
+#: crack-speed mesh series, element size h [m] (notched_strip.geo: 0.2 x 0.08 x 0.016 m): 1,123 and ~3,000 tets
+SPEED_H = (0.012, 0.008)
+#: window of the tip-speed fits [s]: at c_R the tip crosses five elements of h = 0.008 m in it
+SPEED_WINDOW = 0.001
+#: the crack line of notched_strip.geo (y = 0.04 m) and the half-width of the band its tip is looked for in [m]
+CRACK_LINE_Y, CRACK_BAND = 0.04, 0.01
+
+
+def rayleigh_speed(young: float, poisson: float, density: float) -> dict[str, float]:
+    """Rayleigh wave speed: the root ``xi = c_R / c_s`` in (0, 1) of the Rayleigh equation.
+
+    ``(2 - xi^2)^2 - 4 sqrt(1 - xi^2 c_s^2 / c_p^2) sqrt(1 - xi^2) = 0``
+    (e.g. Freund, Dynamic Fracture Mechanics, 1990, §1.3), solved with
+    :func:`scipy.optimize.brentq`; Viktorov's approximation
+    ``xi = (0.862 + 1.14 nu) / (1 + nu)`` beside it.
+
+    Returns
+    -------
+    dict
+        ``c_p``, ``c_s``, ``c_R`` (exact root) and ``c_R_viktorov`` [m/s].
+    """
+    from scipy.optimize import brentq
+
+    mu = young / (2 * (1 + poisson))
+    lam = young * poisson / ((1 + poisson) * (1 - 2 * poisson))
+    cp, cs = math.sqrt((lam + 2 * mu) / density), math.sqrt(mu / density)
+    k2 = (cs / cp) ** 2
+
+    def f(xi: float) -> float:
+        return (2 - xi ** 2) ** 2 - 4 * math.sqrt(1 - xi ** 2 * k2) * math.sqrt(1 - xi ** 2)
+
+    xi = brentq(f, 0.5, 1.0 - 1e-12, xtol=1e-14)  # f(0.5) > 0 > f(1 - eps) for 0 <= nu < 0.5
+    return {"c_p": cp, "c_s": cs, "c_R": xi * cs, "c_R_viktorov": (0.862 + 1.14 * poisson) / (1 + poisson) * cs}
+
+
+def tip_history(splits: list[tuple[float, float, float]]) -> np.ndarray:
+    """Crack-tip history ``(k, 2)`` of (time, x): the splits in the crack band that advance the farthest x so far.
+
+    ``splits`` are (time, x, y) of every split node (rest coordinates), in event order.
+    """
+    out, far = [], -math.inf
+    for t, x, y in splits:
+        if abs(y - CRACK_LINE_Y) <= CRACK_BAND and x > far:
+            far = x
+            out.append((t, x))
+    return np.asarray(out, dtype=float).reshape(-1, 2)
+
+
+def tip_speeds(tip: np.ndarray, window: float = SPEED_WINDOW) -> np.ndarray:
+    """Tip speed ``(k, 2)`` of (window centre time, speed): least-squares slope of x(t) over sliding windows.
+
+    Windows start at every tip advance; a window needs three advances, spanning at least half its length.
+    """
+    out = []
+    for t0 in tip[:, 0]:
+        sel = tip[(tip[:, 0] >= t0) & (tip[:, 0] <= t0 + window)]
+        if len(sel) >= 3 and sel[-1, 0] - sel[0, 0] >= 0.5 * window:
+            out.append((t0 + window / 2, float(np.polyfit(sel[:, 0], sel[:, 1], 1)[0])))
+    return np.asarray(out, dtype=float).reshape(-1, 2)
+
+
+def crack_speed_run(h: float, fracture: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run ``crack_speed.toml`` with element size ``h``; the split nodes' (time, x, y), tip history and speeds."""
+    sim = quiet_build(scene_variant("crack_speed", mesh={"h": h}, fracture=fracture))
+    while sim.state.t < sim.duration:
+        sim.step(1)
+    model = sim.model
+    assert model is not None
+    splits = [(e["time"], *sim.state.rest[e["node"]][:2].tolist()) for e in model.events if e.get("status") == "split"]
+    tip = tip_history(splits)
+    v = tip_speeds(tip)
+    m = sim.material
+    young = m.mu * (3 * m.lam + 2 * m.mu) / (m.lam + m.mu)
+    waves = rayleigh_speed(young, m.lam / (2 * (m.lam + m.mu)), m.density)
+    return {"h": h, "elements": int(model.initial_elements), "steps": sim.state.step, "splits": len(splits),
+            "events": len(model.events), "split_events": splits, "tip": tip.tolist(), "speeds": v.tolist(),
+            "max_speed": float(v[:, 1].max()) if len(v) else math.nan,
+            "mean_speed": float((tip[-1, 1] - tip[0, 1]) / (tip[-1, 0] - tip[0, 0])) if len(tip) > 1 else math.nan,
+            **waves}
+
+
+def crack_speed_figure(series: list[dict[str, Any]]):
+    """Tip position and tip speed against time per mesh with ``c_R`` drawn, and the split nodes of the finest."""
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4.4))
+    cr = series[0]["c_R"]
+    for r in series:
+        tip, v = np.asarray(r["tip"]).reshape(-1, 2), np.asarray(r["speeds"]).reshape(-1, 2)
+        lab = f"h = {1e3 * r['h']:.0f} mm ({r['elements']} tets)"
+        axs[0].step(1e3 * tip[:, 0], 1e3 * tip[:, 1], where="post", label=lab)
+        axs[1].plot(1e3 * v[:, 0], v[:, 1], "o", ms=3, label=lab)
+    axs[0].set(xlabel="t [ms]", ylabel="tip x [mm]", title="crack tip (farthest split in the band)")
+    axs[0].legend(fontsize=8)
+    axs[1].axhline(cr, color="k", ls="--", lw=1, label=f"$c_R$ = {cr:.2f} m/s (Rayleigh root)")
+    axs[1].axhline(series[0]["c_s"], color="0.5", ls=":", lw=1, label=f"$c_s$ = {series[0]['c_s']:.2f} m/s")
+    axs[1].set(xlabel="t [ms] (window centre)", ylabel="tip speed [m/s]", ylim=(0, None),
+               title=f"tip speed, {1e3 * SPEED_WINDOW:.0f} ms least-squares windows")
+    axs[1].legend(fontsize=8)
+    s = np.asarray(series[-1]["split_events"]).reshape(-1, 3)
+    ax = axs[2]
+    ax.plot([0, 0.03, 0], [0.037, 0.04, 0.043], "k", lw=1)
+    ax.add_patch(plt.Rectangle((0, 0), 0.2, 0.08, fill=False, lw=0.8))
+    sc = ax.scatter(s[:, 1], s[:, 2], c=1e3 * s[:, 0], s=8, cmap="viridis")
+    fig.colorbar(sc, ax=ax, label="split time [ms]")
+    ax.set(aspect="equal", xlabel="x [m]", ylabel="y [m]", title=f"split nodes, h = {1e3 * series[-1]['h']:.0f} mm")
+    fig.tight_layout()
+    return fig
+
+
+@case("validation_crack_speed", "crack speed (crack_speed.toml): the tip speed of a crack running from a notch "
+      "under a sudden stretch stays below the Rayleigh speed computed from E, nu, rho; 2 meshes",
+      checks=[Check("max_speed_over_c_R", 1.0,
+                    "the benchmark's target on every mesh: the largest 1 ms least-squares tip speed; a window "
+                    "holds five elements of advance at c_R on the finer mesh, so the fit's quantisation is "
+                    "well under the margin a crack at 0.5-0.7 c_R leaves", op="<="),
+              Check("crack_reached_over_ligament", 0.5,
+                    "the measurement needs a running crack: its tip must cross half the 0.17 m ligament "
+                    "within the 8 ms run, on every mesh", op=">="),
+              ], quick=False)
+def validation_crack_speed(ctx: Context) -> Outcome:
+    series = [crack_speed_run(h) for h in SPEED_H]
+    measured = {"max_speed_over_c_R": max(r["max_speed"] / r["c_R"] for r in series),
+                "crack_reached_over_ligament": min((max(x for _, x in r["tip"]) - 0.03) / 0.17 if r["tip"] else 0.0
+                                                   for r in series)}
+    return Outcome(measured=measured, details={"series": series}, figure=crack_speed_figure(series))
