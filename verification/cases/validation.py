@@ -46,7 +46,7 @@ from ..registry import Check, Context, Outcome, case
 SCENES = Path(__file__).resolve().parent.parent / "validation"
 #: how long the torsion crack is followed after the first split [s]
 AFTER_ONSET = 0.002
-#: torsion mesh series, element size h [m] for R = 0.05 m: h/R = 0.5, 0.35, 0.25 (634, 1,596, 4,109 tets)
+#: torsion mesh series, element size h [m] for R = 0.05 m: h/R = 0.5, 0.35, 0.25 (634, 1,523, 4,109 tets)
 TORSION_H = (0.025, 0.0175, 0.0125)
 #: the torsion checks bind on the meshes with h <= this (h/R <= 0.35); h/R = 0.5 is reported beside them
 TORSION_H_CHECKED = 0.0175
