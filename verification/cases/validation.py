@@ -303,17 +303,17 @@ def _disc_panel(ax, r: dict[str, Any], label: str) -> None:
     ax.legend(fontsize=7, loc="lower right")
 
 
-def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any]):
-    """Load against jaw closure per mesh with the splitting load, and the crack in the disc's plane."""
+def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any] | None):
+    """Load against jaw closure per mesh with the splitting load, and the crack in the disc's plane (each criterion)."""
     import matplotlib.pyplot as plt
 
-    fig, axs = plt.subplots(1, 3, figsize=(15, 4.6))
+    fig, axs = plt.subplots(1, 3 if local else 2, figsize=(15 if local else 10, 4.6))
     ax = axs[0]
     pf = series[0]["load_pred"]
     ax.axhline(pf, color="k", ls="--", lw=1, label="$\\pi D t \\sigma_f / 2$")
     ax.axhline(pf / series[0]["hondros_factor"], color="k", ls=":", lw=1, label="same, Hondros' 20-deg arc")
     ax.axhspan(0.9 * pf, 1.1 * pf, color="0.9", zorder=0, label="target +- 10 %")
-    for r in series + [local]:
+    for r in series + ([local] if local else []):
         hh = np.asarray(r["history"])
         lab = f"D/h = {0.1 / r['h']:.1f}" + (", local" if r is local else ", averaged")
         (ln,) = ax.plot(1e3 * hh[:, 0], hh[:, 1], ls="-." if r is local else "-", lw=1.2, label=lab)
@@ -324,7 +324,8 @@ def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any]):
            title="load (dots: first split)")
     ax.legend(fontsize=7)
     _disc_panel(axs[1], series[-1], "averaged")
-    _disc_panel(axs[2], local, "local")
+    if local:
+        _disc_panel(axs[2], local, "local")
     fig.tight_layout()
     return fig
 
@@ -345,7 +346,7 @@ def validation_brazilian(ctx: Context) -> Outcome:
     checked = [r for r in series if r["h"] <= BRAZIL_H_CHECKED]
     measured = {"strength_rel_err": max(abs(r["strength_ratio"] - 1.0) for r in checked),
                 "crack_offset_over_D": max(r["crack_offset_over_D"] for r in checked)}
-    local = brazilian_run(BRAZIL_H[-1], {"averaging_radius": 0.0})
+    local = brazilian_run(BRAZIL_H_CHECKED, {"averaging_radius": 0.0})  # the coarsest checked mesh: cost
     return Outcome(measured=measured, details={"averaged": series, "local": local},
                    figure=brazilian_figure(series, local))
 
