@@ -23,6 +23,20 @@ the mean angle between the split normals of the 2 ms after it and the axis,
 and the area-weighted mean angle of the crack faces then
 (:func:`ductile.fracture.fragments.crack_orientation`). The quick variant runs
 the coarsest checked mesh (h/R = 0.35), averaged measure only.
+
+``validation_brazilian``: a disc (``brazilian.toml``: D = 0.1 m, t = 0.02 m)
+between two frictionless 20-degree jaws (prescribed normal velocity on their
+arcs); the indirect tensile strength ``2 P_max / (pi D t)`` against
+``fracture_stress`` (Hondros' arc factor :func:`hondros_factor` reported
+beside it) and the crack faces' distance from the loaded diameter, on
+D/h = 8, 10, 13.3 (checks on the two finest) with the averaged measure and
+the local criterion on D/h = 10.
+
+``validation_crack_speed``: a strip with an edge V notch
+(``crack_speed.toml``, ``notched_strip.geo``) stretched over 1 ms and held;
+the crack-tip speed from the split events (:func:`tip_history`,
+:func:`tip_speeds`) against the Rayleigh speed from E, nu, rho
+(:func:`rayleigh_speed`, the exact root), on two meshes.
 """
 
 from __future__ import annotations
