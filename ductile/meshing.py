@@ -76,8 +76,8 @@ def _check_estimate(volume: float, h: float | None, what: str) -> None:
     n = estimate_elements(volume, h)
     if n > limit:
         raise MeshError(f"{what} at h = {h:.3g} m would have about {n:.3g} tetrahedra (volume {volume:.3g} m^3), "
-                        f"over the limit of {limit:.3g}: give a larger h, or `ductile run --force` (meshing.element_limit(None)) "
-                        f"to mesh it anyway")
+                        f"over the limit of {limit:.3g}: give a larger h, or --force (`ductile run`, `ductile mesh`; "
+                        f"meshing.element_limit(None) in Python) to mesh it anyway")
 
 
 def _check_output(output: str | os.PathLike | None) -> None:

@@ -236,6 +236,9 @@ ROWS = [
     ("cli-mesh-infinite-size", args("mesh", "box", "--size", "1", "1", "inf", "--h", "0.5", "-o", "{d}/m.msh"),
      "box size must be three positive numbers"),
     ("cli-mesh-geo-directory", args("mesh", "geo", "{d}", "-o", "{d}/m.msh"), "is a directory, not a geometry"),
+    # 1 m^3 at h = 1 mm through `ductile mesh`: the estimate of mesh-h-far-too-small, refused before gmsh
+    ("cli-mesh-h-far-too-small", args("mesh", "box", "--size", "1", "1", "1", "--h", "0.001", "-o", "{d}/m.msh"),
+     "would have about 8.49e+09 tetrahedra"),
 ]
 
 

@@ -62,6 +62,25 @@ def test_run_force_lifts_the_limit(tmp_path, monkeypatch):
     assert summary["status"] == "ok"
 
 
+def test_mesh_force_lifts_the_limit_as_run_force_does(tmp_path, monkeypatch, capsys):
+    """`ductile mesh` refuses like `ductile run` and takes the same --force. The box's estimate is
+    0.006 m^3 / (0.1^3 / (6 sqrt 2)) = 50.9 tetrahedra, over a limit of 10; forced, gmsh writes a
+    mesh above the limit (a 0.3 x 0.2 x 0.1 box cut into fewer than 11 tetrahedra would have edges
+    of 0.2 m and more, twice h)."""
+    from ductile.cli import main
+    from ductile.io import read_mesh
+
+    monkeypatch.setattr(meshing, "MAX_ELEMENTS", 10)
+    argv = ["mesh", "box", "--size", "0.3", "0.2", "0.1", "--h", "0.1", "-o", str(tmp_path / "b.msh")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "about 50.9 tetrahedra" in err[0] and "over the limit of 10" in err[0], err
+    assert "--force" in err[0] and not (tmp_path / "b.msh").exists()
+    assert main([*argv, "--force"]) == 0
+    assert read_mesh(tmp_path / "b.msh").n_elements > 10
+    assert meshing._current_limit() == 10  # lifted for the command only
+
+
 CHILD = """
 import sys
 from ductile import meshing

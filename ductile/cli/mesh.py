@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from .. import meshing
+from ..mesh import TetMesh
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,10 +27,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     for k in (b, c, s, g):
         k.add_argument("--h", type=float, required=k is not g, help="target element size [m]")
         k.add_argument("-o", "--output", required=True, help="output file (.msh keeps physical groups; .vtu, ...)")
+        k.add_argument("--force", action="store_true",
+                       help=f"mesh even when the element estimate is above {meshing.MAX_ELEMENTS:,} tetrahedra "
+                            f"(refused otherwise, before gmsh starts)")
         k.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
+    # the same refusal and the same --force as `ductile run` (docs/scenes.md, "Planning and
+    # refusals"): the estimate is checked before gmsh starts; --force lifts the limit
+    with meshing.element_limit(None if args.force else meshing.MAX_ELEMENTS):
+        m = _make(args)
+    q = m.quality()
+    print(f"{args.output}: {m.n_nodes} nodes, {m.n_elements} tetrahedra, volume {m.volumes().sum():.6g} m^3, "
+          f"quality min {q.min():.3g} mean {q.mean():.3g}; node sets: {', '.join(sorted(m.node_sets)) or 'none'}")
+    return 0
+
+
+def _make(args: argparse.Namespace) -> TetMesh:
+    """The mesh the arguments describe (meshed, and written to ``args.output``)."""
     if args.kind == "box":
         m = meshing.box(args.size, args.h, args.origin, output=args.output)
     elif args.kind == "cylinder":
@@ -38,7 +54,4 @@ def _run(args: argparse.Namespace) -> int:
         m = meshing.sphere(args.radius, args.h, args.center, output=args.output)
     else:
         m = meshing.from_geo(args.file, args.h, output=args.output)
-    q = m.quality()
-    print(f"{args.output}: {m.n_nodes} nodes, {m.n_elements} tetrahedra, volume {m.volumes().sum():.6g} m^3, "
-          f"quality min {q.min():.3g} mean {q.mean():.3g}; node sets: {', '.join(sorted(m.node_sets)) or 'none'}")
-    return 0
+    return m
