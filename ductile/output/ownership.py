@@ -78,12 +78,18 @@ def safe_relative(rel: object) -> bool:
 def replace_atomically(dest: Path, write: Callable[[Path], object], tag: str = "") -> Path:
     """Write ``dest`` through ``write(tmp)`` on a temporary name beside it, then rename.
 
-    The temporary name keeps the suffix (writers pick the format from it).
+    The temporary name keeps the suffix (writers pick the format from it). A full disk (or quota)
+    is raised naming ``dest``, not the temporary name (a write's flush or close raises it with no
+    file name at all).
     """
     tmp = dest.with_name(f".tmp{tag}-{os.getpid()}-{dest.name}")
     try:
         write(tmp)
         os.replace(tmp, dest)
+    except OSError as e:
+        if e.errno in (errno.ENOSPC, errno.EDQUOT):
+            raise OSError(e.errno, e.strerror, str(dest)) from None
+        raise
     finally:
         if tmp.exists() or tmp.is_symlink():
             tmp.unlink()
@@ -326,12 +332,7 @@ class Ownership:
         """Own ``rel`` and write it atomically through ``write(temporary path)``."""
         dest = self.own(rel)
         dest.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            self.hashes[rel] = _write_hashed(dest, write, self.tag)
-        except OSError as e:
-            if e.errno in (errno.ENOSPC, errno.EDQUOT):  # name the file, not its temporary name
-                raise OSError(e.errno, e.strerror, str(dest)) from None
-            raise
+        self.hashes[rel] = _write_hashed(dest, write, self.tag)  # a full disk names dest (replace_atomically)
         self._save()
         return dest
 
