@@ -294,7 +294,9 @@ def completed_row(case: Case, sweep_dir: str, collect_keys: list[str] | None = N
 
     Completed means ``summary.json`` says ``status = "ok"`` and records
     this case's effective scene hash (``sweep.scene_hash``, stamped by
-    :func:`run_case`). With ``collect_keys`` / ``derived_names`` (the
+    :func:`run_case`), and every file it lists is the one the run wrote
+    (size and SHA-256 of the run directory's manifest): a deleted, cut or
+    changed output makes the case run again. With ``collect_keys`` / ``derived_names`` (the
     sweep file's ``[results]`` now) every result column is computed again
     from ``summary.json``, so a key added to ``collect`` is filled for the
     kept cases too; the bookkeeping (wall time, host, worker) is the stored row's.
@@ -311,8 +313,24 @@ def completed_row(case: Case, sweep_dir: str, collect_keys: list[str] | None = N
         return None
     if row.get("status") != "ok" or row.get("scene_hash") != case.scene_hash:
         return None
+    if not _intact(d, summary):
+        return None
     if collect_keys is None and derived_names is None:
         return {**row, "resumed": True}
     results, status, code, error = _results(summary, collect_keys or [], derived_names or [], "ok", 0, None)
     return _row(case, results, row.get("case_wall_time"), status, code, error, row.get("host"), row.get("worker"),
                 True)
+
+
+def _intact(out: Path, summary: dict) -> bool:
+    """Whether every file ``summary.json`` lists in ``out`` is the one its run wrote (its manifest's size and hash)."""
+    from ..errors import DuctileError
+    from ..output.ownership import Ownership
+
+    files = summary.get("files")
+    if not isinstance(files, list):
+        return False
+    try:
+        return not Ownership.open(out).verify(files)
+    except (DuctileError, OSError, ValueError, TypeError):
+        return False
