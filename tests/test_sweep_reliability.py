@@ -144,10 +144,11 @@ def test_resume_after_a_kill_before_the_case_marker(tmp_path):
     assert [p.name for p in case.iterdir() if p.name.startswith(".tmp")] == []
 
 
-@pytest.mark.parametrize("damage", ["cut", "changed"])
-def test_resume_does_not_keep_a_case_whose_output_was_damaged(tmp_path, damage):
+@pytest.mark.parametrize("name, damage", [("state.npz", "cut"), ("state.npz", "changed"), ("summary.json", "cut")])
+def test_resume_does_not_keep_a_case_whose_output_was_damaged(tmp_path, name, damage):
     """A finished case whose state.npz was cut or changed since its run wrote it (the sweep
-    fault-injection study found it kept as complete, its damaged file listed as a result).
+    fault-injection study found it kept as complete, its damaged file listed as a result), or
+    whose summary.json was cut (the case's error said only JSONDecodeError).
     --resume no longer keeps it: the case is an error naming the file, which is left as it is
     (a file that is not what the run wrote may be the user's: the run directory's rule); once it
     is moved away the next --resume runs the case, and the state is the first sweep's, array for
@@ -155,17 +156,17 @@ def test_resume_does_not_keep_a_case_whose_output_was_damaged(tmp_path, damage):
     spec = load_sweep(_write(tmp_path))
     out = tmp_path / "out"
     run_serial(spec, out)
-    state = out / "cases" / "0001" / "state.npz"
+    state, hit = out / "cases" / "0001" / "state.npz", out / "cases" / "0001" / name
     with np.load(state) as z:
         before = {k: z[k].copy() for k in z.files}
-    data = state.read_bytes()
+    data = hit.read_bytes()
     damaged = data[: len(data) // 2] if damage == "cut" else data[:-1] + bytes([data[-1] ^ 1])
-    state.write_bytes(damaged)
+    hit.write_bytes(damaged)
     res = run_serial(spec, out, resume=True)
     assert (res.ran, res.resumed, res.failed) == (1, 1, 1), res.rows
-    assert "state.npz (its size or hash is not what the run wrote)" in res.rows[1]["error"], res.rows[1]
-    assert state.read_bytes() == damaged
-    state.unlink()
+    assert f"{name} (its size or hash is not what the run wrote)" in res.rows[1]["error"], res.rows[1]
+    assert hit.read_bytes() == damaged
+    hit.unlink()
     res = run_serial(spec, out, resume=True)
     assert (res.ran, res.resumed, res.failed) == (1, 1, 0), res.rows
     with np.load(state) as z:

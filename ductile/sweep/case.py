@@ -250,7 +250,10 @@ def run_case(case: Case, sweep_dir: str, collect_keys: list[str], derived_names:
     except Exception as e:  # noqa: BLE001 - any error of one case is recorded, the others go on
         status, code, error = "error", 2, f"{type(e).__name__}: {e}"
     if (out / "summary.json").is_file():
-        summary = json.loads((out / "summary.json").read_text())
+        try:
+            summary = json.loads((out / "summary.json").read_text())
+        except ValueError:  # a damaged summary the run refused to replace: the error above names it
+            pass
     results, status, code, error = _results(summary, collect_keys, derived_names, status, code, error)
     row = _row(case, results, time.perf_counter() - t0, status, code, error, host, worker, False)
     _record(case, out, row, summary)
