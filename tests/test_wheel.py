@@ -157,9 +157,27 @@ def test_oracle_reads_a_shipped_golden_file_as_it_is(installed):
     assert len(json.loads(r.stdout)["elements"]) == len(expected["elements"])
 
 
-def test_verify_quick_from_wheel(installed):
-    # as from `pip install ductile-fracture` alone: no extra (pytest, dask, numba, ...) importable
+def _verify_plain(installed: dict, *args: str) -> subprocess.CompletedProcess:
+    """``ductile verify ARGS`` as from ``pip install ductile-fracture`` alone: no extra (pytest,
+    dask, numba, ...) importable."""
     code = blocker_prelude(blocked_modules()) + "from ductile.cli import main\nsys.exit(main(sys.argv[1:]))\n"
-    r = _run(installed, "-c", code, "verify", "--quick")
+    return _run(installed, "-c", code, "verify", *args)
+
+
+def test_verify_runs_a_case_from_the_wheel(installed):
+    # the runner, a case on a shipped mesh, its result file and summary, from the plain wheel; that
+    # every quick case imports and derives with the core dependencies is test_distribution's
+    # test_quick_cases_import_and_derive_with_the_core_dependencies_only, that they all pass is
+    # test_verification_quick (the whole quick run from the wheel is the slow test below)
+    r = _verify_plain(installed, "--only", "internal_forces_momentum", "--no-progress", "--out", "v")
+    assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-3000:])
+    assert "1/1 cases passed" in r.stdout, r.stdout
+    result = json.loads((installed["cwd"] / "v" / "results" / "internal_forces_momentum.json").read_text())
+    assert result["passed"] and [k["name"] for k in result["checks"]] == ["net_force", "net_torque"], result
+
+
+@pytest.mark.slow  # the quick suite again (minutes); its parts are covered in CI, see the test above
+def test_verify_quick_from_wheel(installed):
+    r = _verify_plain(installed, "--quick")
     assert r.returncode == 0, (r.stdout[-3000:], r.stderr[-3000:])
     assert "cases passed" in r.stdout
