@@ -139,7 +139,10 @@ def test_sigterm_while_the_final_outputs_are_written_lets_them_finish(reference,
     _complete_and_identical(reference, out)
 
 
-@pytest.mark.parametrize("target", ["state.npz", "energy.csv", "summary.json"])
+# energy.csv and summary.json are slow: the same path as state.npz (Ownership.put, then the
+# command's one line), and tests/test_full_disk.py runs a real ENOSPC on a tmpfs in CI
+@pytest.mark.parametrize("target", ["state.npz", pytest.param("energy.csv", marks=pytest.mark.slow),
+                                    pytest.param("summary.json", marks=pytest.mark.slow)])
 def test_a_full_disk_at_a_final_write_names_the_file_and_resume_completes(reference, tmp_path, target):
     out, r = _faulted(reference, tmp_path, target, "enospc")
     assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
