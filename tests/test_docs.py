@@ -94,19 +94,27 @@ def test_example_sweep_mesh(gallery_dir):
     _png_ok(gallery_dir / "sweep_mesh.png")
 
 
-def _sphinx(builder: str, out: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+@pytest.fixture(scope="module")
+def doctrees(tmp_path_factory) -> Path:
+    """The parsed pages, shared by the html and the doctest build (as Sphinx's own Makefile shares
+    them): the doctest build reads the pages the html build parsed, with every module autodoc
+    imported, instead of parsing them again. Either build alone parses them itself."""
+    return tmp_path_factory.mktemp("doctrees")
+
+
+def _sphinx(builder: str, out: Path, doctrees: Path, env: dict | None = None) -> subprocess.CompletedProcess:
     pytest.importorskip("sphinx", reason="the docs extra (sphinx, myst-parser) is not installed")
     pytest.importorskip("myst_parser", reason="the docs extra (sphinx, myst-parser) is not installed")
     return subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", builder,
-                           "docs", str(out)], cwd=ROOT, capture_output=True, text=True, timeout=1800,
-                          env={**os.environ, **(env or {})})
+                           "-d", str(doctrees), "docs", str(out)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=1800, env={**os.environ, **(env or {})})
 
 
-def test_docs_build_without_warnings_and_show_every_example(gallery_dir, tmp_path):
+def test_docs_build_without_warnings_and_show_every_example(gallery_dir, doctrees, tmp_path):
     for name in EXAMPLES:  # the figures the build shows (each example runs once per session)
         _run(name, str(gallery_dir))
     out = tmp_path / "html"
-    r = _sphinx("html", out, {"DUCTILE_GALLERY_DIR": str(gallery_dir)})
+    r = _sphinx("html", out, doctrees, {"DUCTILE_GALLERY_DIR": str(gallery_dir)})
     assert r.returncode == 0, r.stderr[-6000:]  # -W: any Sphinx warning fails the build
     page = (out / "gallery.html").read_text()
     for name in EXAMPLES:
@@ -125,8 +133,8 @@ def test_docs_build_without_warnings_and_show_every_example(gallery_dir, tmp_pat
         assert f'id="{obj}"' in api, obj
 
 
-def test_documented_examples_pass_as_doctests(tmp_path):
-    r = _sphinx("doctest", tmp_path / "doctest")
+def test_documented_examples_pass_as_doctests(doctrees, tmp_path):
+    r = _sphinx("doctest", tmp_path / "doctest", doctrees)
     report = (tmp_path / "doctest" / "output.txt").read_text() if (tmp_path / "doctest" / "output.txt").exists() else ""
     assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-4000:] + report[-4000:]
     m = re.search(r"^\s*(\d+) tests\s*$", report, flags=re.M)
