@@ -28,6 +28,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("runs", nargs="+", metavar="H=FORCE.json")
     ap.add_argument("-o", "--out", required=True)
+    ap.add_argument("--peaks", nargs="*", default=[], metavar="H=PEAK",
+                    help="peaks of cohesive runs whose history was not kept [N] (their row of the study)")
     ap.add_argument("--free", nargs="*", default=[], metavar="H=PEAK", help="peaks of free-face runs [N]")
     ap.add_argument("--lefm-clamped", type=float, default=None, metavar="P",
                     help="the clamped plate's LEFM peak [N] (study.clamped_geometry_factor; slow to compute)")
@@ -53,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     ax.set_title(f"notched plate, cohesive faces (G_c = {study.G_C:g} J/m^2)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
+    peaks += [(float(x.split("=")[0]), float(x.split("=")[1])) for x in a.peaks]
     hs, ps = zip(*sorted(peaks))
     bx.plot(1e3 * np.array(hs), ps, "o-", label="peak, cohesive faces")
     if a.free:
