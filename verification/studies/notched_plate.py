@@ -236,8 +236,8 @@ def build(h: float, criterion: str = "stress", cohesive: bool = False, fracture_
         mat = mat.with_(toughness=toughness)
     if averaging_radius is not None:
         fr["averaging_radius"] = averaging_radius
-    if cohesive:  # the fracture-energy model: refused by a build without it
-        fr["cohesive"] = True
+    fr["cohesive"] = bool(cohesive)  # the scene ships with the fracture-energy model on
+    if cohesive:
         mat = mat.with_(fracture_energy=fracture_energy)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # CoarseMeshWarning: 0.04 m thick at h = 18 mm is the series' choice
