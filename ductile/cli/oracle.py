@@ -38,6 +38,8 @@ ORACLES: dict[str, tuple[str, str, str]] = {
                  "one fracture event at a node with a given plane (local remeshing, node replication)"),
     "separation": ("ductile.oracle.separation", "separation_oracle",
                    "per-node separation tensor, eigenvalues and the direction of the largest"),
+    "cohesive": ("ductile.oracle.cohesive", "cohesive_oracle",
+                 "per face pair of a crack: the cohesive law at each Gauss point and the nodal forces"),
 }
 
 
@@ -161,7 +163,7 @@ def _compare(args: argparse.Namespace) -> int:
         kind = exp["oracle"] if is_golden(exp) else guess_oracle(expected)
         if kind not in ORACLES:
             raise OracleInputError(f"EXPECTED: a golden file of the {kind!r} oracle ('compare' takes element, "
-                                   "separation and fracture outputs)")
+                                   "separation, fracture and cohesive outputs)")
         if args.rtol is not None and not (math.isfinite(args.rtol) and args.rtol >= 0):
             raise OracleInputError(f"--rtol: must be a finite number >= 0, got {args.rtol}")
         tol = _tolerance_and_input(args, exp, kind, expected)

@@ -37,7 +37,7 @@ from ..errors import ParamError
 from ..kernels import cohesive as law_kernel
 from ..kernels import ops
 
-__all__ = ["GAUSS", "CohesiveLaw", "CohesiveForces", "CohesiveInterface", "locate", "law_from"]
+__all__ = ["GAUSS", "CohesiveLaw", "CohesiveForces", "CohesivePoints", "CohesiveInterface", "locate", "law_from"]
 
 #: Barycentric coordinates of the three-point Gauss rule on a triangle (degree 2, weights 1/3 each):
 #: row ``j`` is point ``j``, ``(2/3, 1/6, 1/6)`` and its permutations.
@@ -108,6 +108,24 @@ class CohesiveForces:
     elastic: float
     contact: float
     dissipation: float
+
+
+@dataclass
+class CohesivePoints:
+    """The law at every point ``(P, ...)`` arrays, point ``3 f + j`` Gauss point ``j`` of face ``f``:
+    ``opening`` d (twin minus own) [m], ``normal`` (own face, current) , ``facing`` (contact acts),
+    ``effective_opening`` delta [m], ``kappa`` (the history after this opening) [m], ``traction`` on the
+    own face [Pa], ``stored`` and ``contact`` energy and ``dissipation`` D(kappa) per unit area [J/m^2]."""
+
+    opening: np.ndarray
+    normal: np.ndarray
+    facing: np.ndarray
+    effective_opening: np.ndarray
+    kappa: np.ndarray
+    traction: np.ndarray
+    stored: np.ndarray
+    contact: np.ndarray
+    dissipation: np.ndarray
 
 
 def _face_frames(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -314,12 +332,8 @@ class CohesiveInterface:
         n, _, _ = _face_frames(x[faces])
         return n
 
-    def evaluate(self, x: np.ndarray, update: bool = False) -> CohesiveForces:
-        """Cohesive and contact forces at positions ``x``; with ``update`` the history moves on and the
-        dissipation it adds is returned (once per step, docs/method.md §18.5)."""
-        n_nodes = len(x)
-        if self.n_points == 0:
-            return CohesiveForces(np.zeros((n_nodes, 3)), 0.0, 0.0, 0.0)
+    def point_state(self, x: np.ndarray) -> CohesivePoints:
+        """The law at every point at positions ``x`` (no history update; docs/method.md §18.1-18.4)."""
         law = self.law
         d = self._op @ x
         own = np.repeat(self._normals(x, self.faces), 3, axis=0)
@@ -330,12 +344,31 @@ class CohesiveInterface:
         with ops.ieee():
             kappa, psi, psi_c, D = law_kernel.traction(d.T, own.T, self.kappa, self.stiffness, facing, law.sigma_c,
                                                        law.delta_c, law.shear_factor ** 2, t)
-        forces = -(self._opT @ (self.weight[:, None] * t.T))
+            delta = law_kernel.effective_opening(d.T, own.T, law.shear_factor ** 2)[0]
+        return CohesivePoints(d, own, facing, delta, kappa, t.T, psi, psi_c, D)
+
+    def evaluate(self, x: np.ndarray, update: bool = False) -> CohesiveForces:
+        """Cohesive and contact forces at positions ``x``; with ``update`` the history moves on and the
+        dissipation it adds is returned (once per step, docs/method.md §18.5)."""
+        n_nodes = len(x)
+        if self.n_points == 0:
+            return CohesiveForces(np.zeros((n_nodes, 3)), 0.0, 0.0, 0.0)
+        p = self.point_state(x)
+        forces = -(self._opT @ (self.weight[:, None] * p.traction))
         dissipation = 0.0
         if update:
-            dissipation = float(self.weight @ (D - self._D))
-            self.kappa, self._D = kappa, D
-        return CohesiveForces(forces, float(self.weight @ psi), float(self.weight @ psi_c), dissipation)
+            dissipation = float(self.weight @ (p.dissipation - self._D))
+            self.kappa, self._D = p.kappa, p.dissipation
+        return CohesiveForces(forces, float(self.weight @ p.stored), float(self.weight @ p.contact), dissipation)
+
+    def set_history(self, kappa: np.ndarray) -> None:
+        """Replace the history ``kappa`` of every point [m] (an oracle's given state; a checkpoint uses
+        :meth:`load_arrays`)."""
+        kappa = np.asarray(kappa, dtype=np.float64)
+        if kappa.shape != (self.n_points,):
+            raise ValueError(f"set_history: {kappa.shape} values for {self.n_points} points")
+        self.kappa = kappa.copy()
+        self._D = law_kernel.dissipation_density(self.kappa, self.stiffness, self.law.sigma_c, self.law.delta_c)
 
     def energies(self, x: np.ndarray) -> float:
         """Stored cohesive plus contact energy at ``x`` [J] (no history update)."""

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from . import ops
 
-__all__ = ["envelope", "secant", "dissipation_density", "traction"]
+__all__ = ["envelope", "secant", "dissipation_density", "effective_opening", "traction"]
 
 
 def envelope(kappa, k, sigma_c, delta_c):
@@ -42,6 +42,18 @@ def dissipation_density(kappa, k, sigma_c, delta_c):
     return ops.where(kappa <= d0, 0.0, D)
 
 
+def effective_opening(d, n, beta2):
+    """The effective opening ``delta = sqrt(beta^2 |d_s|^2 + <d_n>^2)`` [m] of opening ``d`` at unit
+    normal ``n`` (3-vectors, components first), with its parts: returns ``delta, d_n, s0, s1, s2``
+    (``d_n = d . n`` and the components of the tangential opening ``d_s = d - d_n n``)."""
+    dn = d[0] * n[0] + d[1] * n[1] + d[2] * n[2]
+    s0 = d[0] - dn * n[0]
+    s1 = d[1] - dn * n[1]
+    s2 = d[2] - dn * n[2]
+    dnp = ops.maximum(dn, 0.0)
+    return ops.sqrt(beta2 * (s0 * s0 + s1 * s1 + s2 * s2) + dnp * dnp), dn, s0, s1, s2
+
+
 def traction(d, n, kappa_old, k, facing, sigma_c, delta_c, beta2, t):
     """The traction on the first face of a pair at opening ``d`` (second face minus first), into ``t``.
 
@@ -66,13 +78,9 @@ def traction(d, n, kappa_old, k, facing, sigma_c, delta_c, beta2, t):
         The new history, the stored cohesive energy ``S delta^2 / 2`` and contact energy
         ``k min(d_n, 0)^2 / 2`` per unit area [J/m^2], and the dissipation density at ``kappa``.
     """
-    dn = d[0] * n[0] + d[1] * n[1] + d[2] * n[2]
-    s0 = d[0] - dn * n[0]
-    s1 = d[1] - dn * n[1]
-    s2 = d[2] - dn * n[2]
+    delta, dn, s0, s1, s2 = effective_opening(d, n, beta2)
     dnp = ops.maximum(dn, 0.0)
     dnm = ops.where(facing, ops.minimum(dn, 0.0), 0.0)
-    delta = ops.sqrt(beta2 * (s0 * s0 + s1 * s1 + s2 * s2) + dnp * dnp)
     kappa = ops.maximum(kappa_old, delta)
     S = secant(kappa, k, sigma_c, delta_c)
     normal = S * dnp + k * dnm

@@ -26,7 +26,7 @@ __all__ = ["parse_json", "read_json", "require", "type_name", "check_keys", "num
 
 #: the keys of a golden file (``verification/golden/*.json``): ``input`` is an oracle input,
 #: ``expected`` its output; no oracle input or output has a key ``oracle``
-GOLDEN_ORACLES = ("element", "separation", "fracture")
+GOLDEN_ORACLES = ("element", "separation", "fracture", "cohesive")
 GOLDEN_KEYS = ("oracle", "description", "produced_by", "tolerance", "input", "expected")
 
 

@@ -224,6 +224,10 @@ def default_tolerance(oracle: str, inp: Mapping[str, Any] | None, expected: Mapp
             return {"rtol": rtol, "rtol_fields": by_field, "atol": atol}
     elif inp is not None and oracle == "separation":
         atol = separation_floors(inp)
+    elif inp is not None and oracle == "cohesive":
+        from ._cohesive_compare import cohesive_floors
+
+        atol = cohesive_floors(inp)  # type: ignore[assignment]
     return {"rtol": rtol, "atol": atol}
 
 
@@ -404,6 +408,12 @@ def compare_documents(oracle: str, expected: Mapping[str, Any], got: Mapping[str
         return compare_separation(expected, got, tolerance)
     if oracle == "fracture":
         return compare_fracture(expected, got, check_tolerance(tolerance)[0])
+    if oracle == "cohesive":
+        from ._cohesive_compare import compare_cohesive
+
+        rtol, atol = check_tolerance(tolerance)
+        bad = _invalid("cohesive", got)
+        return (bad, np.inf) if bad else compare_cohesive(expected, got, rtol, atol)
     raise ValueError(f"unknown oracle kind {oracle!r}")
 
 
@@ -415,6 +425,8 @@ def guess_oracle(doc: Mapping[str, Any]) -> str:
         return "separation"
     if "tets" in doc and "points" in doc:
         return "fracture"
+    if "pairs" in doc:
+        return "cohesive"
     raise ValueError("not an oracle output (expected 'elements', 'nodes' or a fracture output)")
 
 

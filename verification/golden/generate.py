@@ -1,4 +1,5 @@
-"""Generate the golden vectors (``element_*``, ``separation_*``, ``fracture_*``, ``trace_*.json``) from ductile itself.
+"""Generate the golden vectors (``element_*``, ``separation_*``, ``fracture_*``, ``cohesive_*``, ``trace_*.json``)
+from ductile itself.
 
 Usage::
 
@@ -34,6 +35,7 @@ from ductile.oracle.compare import compare_documents, default_tolerance
 from ductile.oracle.compare import compare_fracture as _compare_fracture
 from ductile.physics import evaluate
 from ductile_verification.common import MESHES
+from ductile_verification.golden.cohesive import cohesive_docs
 
 HERE = Path(__file__).resolve().parent
 
@@ -229,6 +231,7 @@ def generate() -> dict[str, dict[str, Any]]:
     docs.update(separation_docs())
     docs.update(fracture_docs())
     docs.update(trace_docs())
+    docs.update(cohesive_docs(__version__, _tolerance))
     return docs
 
 
@@ -594,7 +597,7 @@ def drift(old: dict[str, Any], new: dict[str, Any]) -> tuple[list[str], float]:
     """Disagreements between a committed golden document and a regenerated one, and the largest
     difference as a fraction of the allowed (under the committed file's tolerance)."""
     tol = old["tolerance"]
-    if new["oracle"] in ("element", "separation", "fracture"):
+    if new["oracle"] in ("element", "separation", "fracture", "cohesive"):
         return compare_documents(new["oracle"], old["expected"], new["expected"], tol)
     problems = compare_trace(old["expected"], new["expected"], tol["rtol"], tol.get("atol"))
     return problems, (np.inf if problems else 0.0)
