@@ -34,11 +34,14 @@ def test_every_file_is_listed_once_with_its_counts():
         elif d["oracle"] == "fracture":
             assert rows[name] == (f"{out['status']}, {len(inp['tets'])} -> {len(out['tets'])}, "
                                   f"{len(inp['points'])} -> {len(out['points'])}"), name
+        elif d["oracle"] == "cohesive":
+            faces = sum(1 + len(q["second"]) for q in inp["pairs"])
+            assert rows[name].split(" | ")[0] == f"{len(inp['pairs'])}, {faces}", name
         else:
             steps = out["steps"]
             assert (f"{len(steps)} steps, from\n{len(inp['initial_tets'])} tets / {len(inp['points'])} nodes to "
                     f"{steps[-1]['n_elements']} tets /\n{steps[-1]['n_nodes']} nodes") in TEXT
-    for oracle in ("element", "separation", "fracture"):
+    for oracle in ("element", "separation", "fracture", "cohesive"):
         n = sum(d["oracle"] == oracle for d in FILES.values())
         assert f"`ductile oracle {oracle}`" in TEXT and re.search(rf"{oracle}`\)[^\n]*: {n} files", TEXT), oracle
 

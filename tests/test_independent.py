@@ -26,13 +26,14 @@ from ductile.oracle.separation import separation_oracle
 from ductile_verification.common import MESHES
 from ductile_verification.golden.generate import HERE
 
+from independent import cohesive as ind_coh
 from independent import element as ind_el
 from independent import fracture as ind_fr
 from independent import separation as ind_sep
 
 INDEPENDENT = Path(__file__).resolve().parent / "independent"
 IND = {"element": ind_el.element_oracle, "separation": ind_sep.separation_oracle,
-       "fracture": ind_fr.fracture_oracle}
+       "fracture": ind_fr.fracture_oracle, "cohesive": ind_coh.cohesive_oracle}
 OURS = {"element": element_oracle, "separation": separation_oracle, "fracture": fracture_oracle}
 GOLDEN = sorted(p for p in HERE.glob("*.json") if not p.name.startswith("trace_"))
 

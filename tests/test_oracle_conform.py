@@ -1,6 +1,6 @@
 """``ductile oracle conform -- COMMAND``: the independent implementation (tests/independent/run.py)
 conforms; the same command with one deliberate error (every element force 1 % too large) does not,
-and the report names the field. Kept cheap: --quick (8 golden files, 2 generated cases per oracle)."""
+and the report names the field. Kept cheap: --quick (9 golden files, 2 generated cases per oracle)."""
 
 import json
 import subprocess

@@ -86,7 +86,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                      "docs/oracle-conform.md) over every golden file and seeded generated "
                                      "cases per oracle, compare each under the tolerance rule and print a "
                                      "report. Exit 0: every must-pass case passes, 1: some fail, 2: bad usage.")
-    f.add_argument("--quick", action="store_true", help="a subset: 8 golden files and 2 generated cases "
+    f.add_argument("--quick", action="store_true", help="a subset: 9 golden files and 2 generated cases "
                    "per oracle")
     f.add_argument("--generated", type=int, default=None, metavar="N",
                    help="generated cases per oracle (default 8, 2 with --quick)")

@@ -30,16 +30,16 @@ def _faces(pair: Mapping[str, Any]) -> list[Mapping[str, Any]]:
 def cohesive_floors(inp: Mapping[str, Any], r: float = 1e-12) -> dict[str, list[float]]:
     """Absolute floors per pair and field (lists, one entry per pair).
 
-    With ``X`` the largest |coordinate| of the pair's nodes (rest or current) and ``L`` the shortest
-    edge of its faces (rest or current): positions and openings carry ``a_x = r X`` (a sum of
-    barycentric combinations of coordinates of size ``X``); a normal and barycentric coordinates
-    ``a_n = r X / L`` (a cross product or a 2x2 solve of edges ``>= L``); the effective opening and
-    ``kappa`` ``a_k = a_x + |d|_max a_n``, ``|d|_max`` the largest opening of the pair's points (ductile's oracle on the input), (``d . n`` moves with ``n``); the traction
-    ``a_t = 4 max(1, beta^2) (k + sigma_c / (delta_c - delta_0)) a_k + T_max a_n`` (the secant's slope
-    in ``kappa`` is at most ``k + sigma_c / (delta_c - delta_0)`` per unit of ``kappa``; ``T_max = max(sigma_c,
-    k |d|_max)`` times the normal's error); the energy densities ``4 T_max a_k``; a nodal force
-    ``3 w_max (a_t + T_max a_n)``; the pair's energies ``P w_max 4 T_max a_k`` over its ``P`` points.
-    ``r`` is the accuracy assumed for each term (docs/oracle-tolerance.md's ``FLOOR_RTOL``).
+    With ``X`` the largest |coordinate| of the pair's nodes (rest or current), ``L`` the shortest edge
+    of its faces (rest or current) and ``d_max`` the largest opening of its points (ductile's oracle on
+    the input): positions and openings carry ``a_x = r X`` (barycentric combinations of coordinates of
+    size ``X``); a normal and barycentric coordinates ``a_n = r X / L`` (a cross product or a 2x2 solve
+    of edges ``>= L``); the effective opening and ``kappa`` ``a_k = a_x + d_max a_n`` (``d . n`` moves
+    with ``n``); the traction ``a_t = 4 max(1, beta^2) (k + sigma_c / (delta_c - delta_0)) a_k + T_max a_n``
+    (the secant's slope in ``kappa`` is at most ``k + sigma_c / (delta_c - delta_0)``; ``T_max =
+    max(sigma_c, k d_max)`` times the normal's error); the energy densities ``4 T_max a_k``; a nodal
+    force ``3 w_max (a_t + T_max a_n)``; the pair's energies ``3 F w_max 4 T_max a_k`` over its ``F``
+    faces. ``r`` is the accuracy assumed for each term (docs/oracle-tolerance.md's ``FLOOR_RTOL``).
     """
     law = inp["law"]
     sc, gc, beta, k = (float(law[x]) for x in ("sigma_c", "fracture_energy", "shear_factor", "penalty"))

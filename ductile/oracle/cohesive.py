@@ -82,9 +82,9 @@ def _pair_interface(law: Any, size: float, faces: list[tuple[np.ndarray, np.ndar
     if lone.size:
         f, j = divmod(int(lone[0]), 3)
         face = "first" if f == 0 else f"second[{f - 1}]"
-        other = "any face of 'second'" if f == 0 else "the first face"
-        raise OracleInputError(f"{where}.{face}: its Gauss point {j} lies on {other} of the other side in no rest "
-                               "position (coplanar, normal anti-parallel, inside): not a pair")
+        other = "the faces of 'second'" if f == 0 else "the first face"
+        raise OracleInputError(f"{where}.{face}: its Gauss point {j} lies on no face of the other side ({other}) in "
+                               "the rest configuration (coplanar, normal anti-parallel, inside): not a pair")
     wrong = np.flatnonzero((np.arange(ifc.n_points) >= 3) & (ifc.twin != 0))
     if wrong.size:   # a second face's point on another second face: normals of one side disagree
         raise OracleInputError(f"{where}.second[{int(wrong[0]) // 3 - 1}]: faces one side face each other")

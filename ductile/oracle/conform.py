@@ -1,7 +1,7 @@
 """``ductile oracle conform -- COMMAND...``: certify another implementation against the oracle contract.
 
 The command under test is run once per case as ``COMMAND... ORACLE`` (``ORACLE`` one of
-``element``, ``separation``, ``fracture``, appended as the last argument), with the oracle input
+``element``, ``separation``, ``fracture``, ``cohesive``, appended as the last argument), with the oracle input
 as JSON on stdin; it must write the oracle's output document as JSON on stdout and exit 0
 (``docs/oracle-conform.md``). The cases are every golden file (``verification/golden``) and a
 seeded set of generated cases per oracle (:mod:`ductile.oracle.cases`, expected outputs from
@@ -30,12 +30,13 @@ __all__ = ["CONTRACT_VERSION", "TIERS", "Result", "golden_dir", "run_case", "con
 
 #: Version of the oracle contract the report certifies against (docs, schemas, golden files, tolerance
 #: rule). 1.x: element, separation and fracture oracles; the trace is informative (not run) in 1.x.
-CONTRACT_VERSION = "1.1"
+CONTRACT_VERSION = "1.2"  # 1.2: the cohesive oracle and cohesive_pairs.json
 #: tier and reason per case kind (golden file prefix or generated oracle)
 TIERS: dict[str, tuple[str, str]] = {
     "element_": ("must-pass", "the element oracle's contract (docs/oracle-element.md)"),
     "separation_": ("must-pass", "the separation oracle's contract (docs/oracle-separation.md)"),
     "fracture_": ("must-pass", "the fracture oracle's contract (docs/oracle-fracture.md)"),
+    "cohesive_": ("must-pass", "the cohesive oracle's contract (docs/oracle-cohesive.md)"),
     "trace_": ("informative", "an end-to-end replay of the simulation; no step protocol in contract 1.x, "
                               "so conform does not run it (compare a replay with compare_trace)"),
     "generated/element": ("must-pass", "seeded inputs of the element contract (ductile.oracle.cases)"),
@@ -46,7 +47,8 @@ TIERS: dict[str, tuple[str, str]] = {
 QUICK_GOLDEN = ("element_uniaxial.json", "element_sliver_far.json", "element_plastic.json",
                 "separation_cube5_stretched.json", "separation_cube5_rigid.json",
                 "fracture_one_tet_two_cuts.json", "fracture_two_tets_node_off_face.json",
-                "fracture_one_tet_quality_bound.json")
+                "fracture_one_tet_quality_bound.json",
+                "cohesive_pairs.json")
 
 
 @dataclass
@@ -147,7 +149,7 @@ def conform(command: Sequence[str], quick: bool = False, generated: int | None =
     out = []
     for case, oracle, inp, expected, tol in _cases(quick, n, seed):
         tier, why = _tier(case)
-        if oracle not in ("element", "separation", "fracture"):
+        if oracle not in ("element", "separation", "fracture", "cohesive"):
             out.append(Result(case, oracle, tier, None, note=f"not run: {why}"))
             continue
         out.append(run_case(command, case, oracle, inp, expected, tol, timeout))

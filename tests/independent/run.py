@@ -14,10 +14,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from independent import element, fracture, separation  # noqa: E402
+from independent import cohesive, element, fracture, separation  # noqa: E402
 
 ORACLES = {"element": element.element_oracle, "separation": separation.separation_oracle,
-           "fracture": fracture.fracture_oracle}
+           "fracture": fracture.fracture_oracle, "cohesive": cohesive.cohesive_oracle}
 
 
 def main(argv: list[str]) -> int:

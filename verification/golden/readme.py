@@ -33,6 +33,8 @@ def _row(name: str, d: dict[str, Any]) -> str:
         counts = f"{len(inp['elements'])} | {_rtol(d)}"
     elif d["oracle"] == "separation":
         counts = f"{len(inp['tets'])}, {len(inp['points'])} | {_rtol(d)}"
+    elif d["oracle"] == "cohesive":
+        counts = f"{len(inp['pairs'])}, {sum(1 + len(q['second']) for q in inp['pairs'])} | {_rtol(d)}"
     else:
         counts = f"{out['status']}, {len(inp['tets'])} -> {len(out['tets'])}, {len(inp['points'])} -> {len(out['points'])}"
     desc = d["description"].replace("|", "\\|")       # a table cell: a bare | would end it
@@ -47,6 +49,9 @@ HEADERS = {
     "fracture": ("`fracture_<name>.json` (the fracture oracle, `ductile oracle fracture`), one event each "
                  "(rtol 1e-12):",
                  "| file | what it exercises | status, tets in -> out, nodes in -> out |\n|---|---|---|"),
+    "cohesive": ("`cohesive_<name>.json` (the cohesive oracle, `ductile oracle cohesive`), the law of crack face "
+                 "pairs:",
+                 "| file | what it exercises | pairs, faces | rtol |\n|---|---|---|---|"),
 }
 
 INTRO = """# Golden vectors for other implementations
@@ -55,7 +60,7 @@ These files let an implementation of O'Brien & Hodgins (1999) / O'Brien,
 Bargteil & Hodgins (2002) written in another language check itself against
 ductile, element by element, node by node and event by event, without
 running Python. The contracts are `docs/oracle-element.md`,
-`docs/oracle-separation.md`, `docs/oracle-fracture.md`, the tolerance rule
+`docs/oracle-separation.md`, `docs/oracle-fracture.md`, `docs/oracle-cohesive.md`, the tolerance rule
 `docs/oracle-tolerance.md` and the conformance runner `docs/oracle-conform.md`.
 This README is written from the files by `python -m verification.golden.readme`
 (every count below is read from them).
@@ -63,9 +68,9 @@ This README is written from the files by `python -m verification.golden.readme`
 ## Files ({total})
 """
 
-BODY = """Each element, separation or fracture file is one JSON object:
+BODY = """Each element, separation, fracture or cohesive file is one JSON object:
 
-- `oracle`: `"element"`, `"separation"` or `"fracture"` (`"trace"` for the trace);
+- `oracle`: `"element"`, `"separation"`, `"fracture"` or `"cohesive"` (`"trace"` for the trace);
 - `description`: what the case is;
 - `input`: a document in exactly the input format of the oracle (schemas
   `ductile/schemas/*_oracle_input.json`); the oracles also read the golden
@@ -74,7 +79,7 @@ BODY = """Each element, separation or fracture file is one JSON object:
   format (schemas `ductile/schemas/*_oracle_output.json`);
 - `tolerance`: `rtol` (and `rtol_fields` where an element is
   ill-conditioned), the absolute floors `atol` per field **with one floor per
-  element or node**, the `rule` and the `reason`;
+  element, node or face pair**, the `rule` and the `reason`;
 - `produced_by`: how the numbers were made.
 
 ## Conventions you must match
