@@ -195,7 +195,29 @@ def separation_floors(inp: Mapping[str, Any], r: float = FLOOR_RTOL) -> dict[str
     out: dict[str, Any] = {"separation": a, "eigenvalues": a, "eigenvector": a}
     if inp.get("criterion") == "stress":
         out["a_proj"] = star_face_areas(x, tets, len(pts)).tolist()
+    if float(inp.get("averaging_radius", 0.0)) > 0:
+        out.update(averaged_floors(pts, tets, es, float(inp["averaging_radius"]), r))
     return out
+
+
+def averaged_floors(pts: np.ndarray, tets: np.ndarray, es: Any, radius: float, r: float = FLOOR_RTOL) -> dict[str, Any]:
+    """Floors of ``averaged_stress`` and ``averaged_stress_measure`` per node (``averaging_radius > 0``).
+
+    An element's Cauchy stress ``F S F^T / J`` sums 9 products per entry, each at most
+    ``c_e = |F|^2 |S| / |J|`` (largest |entries|); the average sums them with weights ``W`` (rows summing
+    to 1): ``atol = 2 r W (9 c_e)`` at the node (twice: the stress's own rounding and the weights'). The
+    largest eigenvalue of a symmetric tensor moves by at most the spectral norm of its change, at most
+    3 times its largest entry: its floor is 3 times the tensor's.
+    """
+    from .. import element as el
+    from ..fracture.averaging import averaging_operator
+
+    _, vol = el.shape_gradients(pts[tets])
+    F = np.abs(es.F).max(axis=(1, 2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = F ** 2 * np.abs(es.stress).max(axis=(1, 2)) / np.abs(np.linalg.det(es.F))
+    a = 2 * r * np.asarray(averaging_operator(pts, tets, vol, radius) @ (9 * c))
+    return {"averaged_stress": a.tolist(), "averaged_stress_measure": (3 * a).tolist()}
 
 
 def star_face_areas(x: np.ndarray, tets: np.ndarray, n: int) -> np.ndarray:
@@ -352,6 +374,15 @@ def compare_separation(expected: Mapping[str, Any], got: Mapping[str, Any],
         p, r = _stress_fields(e_n, g_n, flags, lam, lam_tol, vec_tol, rtol, atol)
         problems += p
         worst = max(worst, r)
+    for k in ("averaged_stress", "averaged_stress_measure"):   # averaging_radius > 0 (docs/oracle-separation.md)
+        if any(k in n for n in e_n) or any(k in g for g in g_n):
+            if any(k not in n for n in e_n) or any(k not in g for g in g_n):
+                problems.append(f"field '{k}' missing on some nodes (averaging_radius > 0 puts it on every node)")
+                worst = np.inf
+                continue
+            p, r = compare_fields(_stack(e_n, k), _stack(g_n, k), k, rtol, atol.get(k, 0.0), "node")
+            problems += p
+            worst = max(worst, r)
     return problems, worst
 
 

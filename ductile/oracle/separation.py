@@ -54,6 +54,7 @@ class _Mesh:
     criterion: str = "force"  # "stress" adds a_proj and stress_measure (docs/method.md §16)
     x: np.ndarray | None = None     # world positions per node
     tets: np.ndarray | None = None
+    averaged: np.ndarray | None = None  # (n, 3, 3) averaged Cauchy stress (averaging_radius > 0 only)
 
 
 def _plastic(data: Mapping[str, Any], m: int) -> np.ndarray | None:
@@ -136,7 +137,27 @@ def _mesh(data: Any) -> _Mesh:
     zeta = el.separation_tensors(es.forces_tensile, es.forces_compressive, tets, len(pts), rtol=ZERO_FORCE_RTOL)
     w, vec = np.linalg.eigh(0.5 * (zeta + np.swapaxes(zeta, 1, 2)))
     return _Mesh(n=len(pts), zeta=zeta, values=w, vectors=vec, scale=force_scale(material, pts, tets),
-                 criterion=data.get("criterion", "force"), x=x, tets=tets)
+                 criterion=data.get("criterion", "force"), x=x, tets=tets,
+                 averaged=_averaged(data, pts, tets, es))
+
+
+def _averaged(data: Mapping[str, Any], pts: np.ndarray, tets: np.ndarray, es: Any) -> np.ndarray | None:
+    """The nonlocal stress of every node (docs/method.md §16.4) when ``averaging_radius > 0``, else None."""
+    from .. import element as el
+    from ..fracture.averaging import averaged_stress, averaging_operator
+
+    r = float(data.get("averaging_radius", 0.0))
+    if not r > 0:
+        return None
+    if data.get("criterion", "force") != "stress":
+        raise OracleInputError(f"averaging_radius: needs criterion \"stress\" (got {data.get('criterion', 'force')!r})")
+    _, vol = el.shape_gradients(pts[tets])
+    with np.errstate(all="ignore"):
+        avg = averaged_stress(averaging_operator(pts, tets, vol, r), es.F, es.stress)
+    if not np.isfinite(avg).all():
+        raise OracleInputError(f"node {int(np.flatnonzero(~np.isfinite(avg).all(axis=(1, 2)))[0])}: the averaged "
+                               "stress is not finite")
+    return avg
 
 
 def _separation(m: _Mesh) -> np.ndarray:
@@ -186,11 +207,27 @@ def _stress_defined(m: _Mesh) -> np.ndarray:
     return _a_proj(m) > 0
 
 
+def _averaged_stress(m: _Mesh) -> np.ndarray:
+    """``averaged_stress`` (``averaging_radius > 0``): the volume-weighted average of the elements' Cauchy
+    stress over the node's connected material within the radius [Pa] (docs/method.md §16.4)."""
+    return m.averaged  # type: ignore[return-value]
+
+
+def _averaged_measure(m: _Mesh) -> np.ndarray:
+    """``averaged_stress_measure`` (``averaging_radius > 0``): the largest eigenvalue of ``averaged_stress``
+    [Pa], what the criterion compares with ``fracture_stress`` (``FractureModel.detect_averaged``)."""
+    from .. import element as el
+
+    return el.largest_eigenpairs(m.averaged)[0]  # type: ignore[arg-type]
+
+
 #: output field -> function of the parsed mesh (one per field)
 FIELDS = {"separation": _separation, "eigenvalues": _eigenvalues, "eigenvector": _eigenvector,
           "direction_determined": _determined}
 #: further fields of criterion "stress" (the force criterion's output stays as it is)
 STRESS_FIELDS = {"a_proj": _a_proj, "stress_measure": _stress_measure, "stress_defined": _stress_defined}
+#: further fields with ``averaging_radius > 0`` (criterion "stress" only)
+AVERAGED_FIELDS = {"averaged_stress": _averaged_stress, "averaged_stress_measure": _averaged_measure}
 
 
 def _value(c: np.ndarray, i: int) -> Any:
@@ -211,8 +248,8 @@ def separation_oracle(data: Any) -> dict[str, Any]:
         ``points`` (n x 3 rest), ``positions`` (n x 3, default ``points``),
         ``velocities`` (n x 3, default 0), ``tets`` (m x 4), ``material`` (as
         for the element oracle), ``plastic_strain`` (m x 3 x 3, optional),
-        ``criterion`` (``"force"``, default, or ``"stress"``)
-        (see ``docs/oracle-separation.md``).
+        ``criterion`` (``"force"``, default, or ``"stress"``), ``averaging_radius`` [m] (criterion
+        ``"stress"`` only; default 0) (see ``docs/oracle-separation.md``).
 
     Returns
     -------
@@ -220,7 +257,8 @@ def separation_oracle(data: Any) -> dict[str, Any]:
         ``{"nodes": [{"separation", "eigenvalues", "eigenvector",
         "direction_determined"}, ...]}`` (one entry per node, in input order);
         criterion ``"stress"`` adds ``a_proj`` [m^2], ``stress_measure`` [Pa] (null where ``a_proj = 0``)
-        and ``stress_defined`` (``a_proj > 0``).
+        and ``stress_defined`` (``a_proj > 0``); ``averaging_radius > 0`` adds ``averaged_stress`` (3x3)
+        and ``averaged_stress_measure`` [Pa].
 
     Raises
     ------
@@ -229,5 +267,7 @@ def separation_oracle(data: Any) -> dict[str, Any]:
     """
     m = _mesh(data)
     fields = {**FIELDS, **STRESS_FIELDS} if m.criterion == "stress" else FIELDS
+    if m.averaged is not None:
+        fields = {**fields, **AVERAGED_FIELDS}
     cols = {name: fn(m) for name, fn in fields.items()}
     return {"nodes": [{name: _value(c, i) for name, c in cols.items()} for i in range(m.n)]}
