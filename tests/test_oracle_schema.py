@@ -10,13 +10,15 @@ import pytest
 
 from ductile.errors import OracleInputError
 from ductile.oracle._schema import check_schema, load_schema, validate
+from ductile.oracle.cohesive import cohesive_oracle
 from ductile.oracle.element import element_oracle
 from ductile.oracle.fracture import fracture_oracle
 from ductile.oracle.separation import separation_oracle
 from ductile_verification.golden.generate import HERE
 
 SCHEMAS = sorted((Path(__file__).resolve().parent.parent / "ductile" / "schemas").glob("*.json"))
-ORACLES = {"element": element_oracle, "fracture": fracture_oracle, "separation": separation_oracle}
+ORACLES = {"element": element_oracle, "fracture": fracture_oracle, "separation": separation_oracle,
+           "cohesive": cohesive_oracle}
 TET = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
 GOOD = {
     "element": {"material": {"lambda": 1.0, "mu": 1.0}, "comment": "c",
@@ -25,6 +27,11 @@ GOOD = {
                  "node": 0, "normal": [1, -0.6, -0.7], "snap": 0.05, "min_quality": 0.0},
     "separation": {"points": TET, "positions": TET, "tets": [[0, 1, 2, 3]],
                    "material": {"lambda": 1.0, "mu": 1.0, "name": "m", "sources": {}}},
+    "cohesive": {"law": {"sigma_c": 1e5, "fracture_energy": 100.0, "shear_factor": 0.7, "penalty": 10.0,
+                         "young": 5e6, "size": 0.02},
+                 "pairs": [{"first": {"rest": TET[:3], "position": TET[:3]},
+                            "second": [{"rest": [TET[0], TET[2], TET[1]], "position": [TET[0], TET[2], TET[1]],
+                                        "kappa": [0, 0, 0]}]}]},
 }
 
 
@@ -122,8 +129,9 @@ def test_oracle_refuses_every_type_mutation_the_schema_refuses(oracle):
     schema = load_schema(f"{oracle}_oracle_input")
     base = GOOD[oracle]
     paths = [[k] for k in schema["properties"]]
-    if "material" in schema["properties"]:
-        paths += [["material", k] for k in schema["properties"]["material"]["properties"]]
+    for sub in ("material", "law"):
+        if sub in schema["properties"]:
+            paths += [[sub, k] for k in schema["properties"][sub]["properties"]]
     checked = 0
     for path in paths:
         for value in (None, "x", 3, 0.5, True, [], {}, [[0, 0, 0]] * 4):

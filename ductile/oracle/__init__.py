@@ -4,6 +4,8 @@
 * ``separation``: per-node separation tensors of a mesh
   (:func:`ductile.oracle.separation.separation_oracle`);
 * ``fracture``: one fracture event (:func:`ductile.oracle.fracture.fracture_oracle`);
+* ``cohesive``: the cohesive law of crack face pairs (:func:`ductile.oracle.cohesive.cohesive_oracle`;
+  ``_cohesive_compare``: its floors and comparison);
 * ``compare``: two outputs under the tolerance rule, fracture outputs canonically
   (``_fracture_check``: the strict checks of a fracture output; ``_fracture_compare``:
   the numbering-free comparison);
@@ -13,7 +15,7 @@
 * ``_schema``: the strict validator of the schema subset their schemas use.
 
 The command line is :mod:`ductile.cli.oracle`; the contracts are in
-``docs/oracle-element.md``, ``docs/oracle-separation.md``, ``docs/oracle-fracture.md``,
+``docs/oracle-element.md``, ``docs/oracle-separation.md``, ``docs/oracle-fracture.md``, ``docs/oracle-cohesive.md``,
 ``docs/oracle-tolerance.md``, ``docs/oracle-conform.md`` and ``ductile/schemas/``.
 """
 

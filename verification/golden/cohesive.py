@@ -44,7 +44,7 @@ def _rigid(d: Any, kappa: float | None = None, tri: np.ndarray = TRI, R: np.ndar
     dd = np.broadcast_to(np.asarray(d, dtype=float), (3, 3))[[0, 2, 1]]
     place = lambda p: p @ R.T + np.asarray(shift)  # noqa: E731
     return {"first": _face(place(tri), place(tri), kappa),
-            "second": [_face(place(second), place(second + dd @ np.eye(3)), kappa)]}
+            "second": [_face(place(second), place(second + dd), kappa)]}
 
 
 def _subdivided(d: Any, kappa: float) -> dict[str, Any]:
