@@ -30,7 +30,7 @@ def _faces(pair: Mapping[str, Any]) -> list[Mapping[str, Any]]:
 def cohesive_floors(inp: Mapping[str, Any], r: float = 1e-12) -> dict[str, list[float]]:
     """Absolute floors per pair and field (lists, one entry per pair).
 
-    With ``X`` the largest |coordinate| of the pair's nodes (rest or current), ``L`` the shortest edge
+    With ``X`` the largest absolute coordinate of the pair's nodes (rest or current), ``L`` the shortest edge
     of its faces (rest or current) and ``d_max`` the largest opening of its points (ductile's oracle on
     the input): positions and openings carry ``a_x = r X`` (barycentric combinations of coordinates of
     size ``X``); a normal and barycentric coordinates ``a_n = r X / L`` (a cross product or a 2x2 solve

@@ -204,7 +204,7 @@ def averaged_floors(pts: np.ndarray, tets: np.ndarray, es: Any, radius: float, r
     """Floors of ``averaged_stress`` and ``averaged_stress_measure`` per node (``averaging_radius > 0``).
 
     An element's Cauchy stress ``F S F^T / J`` sums 9 products per entry, each at most
-    ``c_e = |F|^2 |S| / |J|`` (largest |entries|); the average sums them with weights ``W`` (rows summing
+    ``c_e = |F|^2 |S| / |J|`` (largest absolute entries); the average sums them with weights ``W`` (rows summing
     to 1): ``atol = 2 r W (9 c_e)`` at the node (twice: the stress's own rounding and the weights'). The
     largest eigenvalue of a symmetric tensor moves by at most the spectral norm of its change, at most
     3 times its largest entry: its floor is 3 times the tensor's.
