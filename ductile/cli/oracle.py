@@ -40,6 +40,8 @@ ORACLES: dict[str, tuple[str, str, str]] = {
                    "per-node separation tensor, eigenvalues and the direction of the largest"),
     "trace": ("ductile.oracle.trace", "trace_oracle",
               "a step-level trace of a small simulation (the step protocol of conform; docs/oracle-conform.md)"),
+    "cohesive": ("ductile.oracle.cohesive", "cohesive_oracle",
+                 "per face pair of a crack: the cohesive law at each Gauss point and the nodal forces"),
 }
 
 
@@ -86,7 +88,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                      "docs/oracle-conform.md) over every golden file and seeded generated "
                                      "cases per oracle, compare each under the tolerance rule and print a "
                                      "report. Exit 0: every must-pass case passes, 1: some fail, 2: bad usage.")
-    f.add_argument("--quick", action="store_true", help="a subset: 8 golden files and 2 generated cases "
+    f.add_argument("--quick", action="store_true", help="a subset: 9 golden files and 2 generated cases "
                    "per oracle")
     f.add_argument("--generated", type=int, default=None, metavar="N",
                    help="generated cases per oracle (default 8, 2 with --quick)")
@@ -171,7 +173,7 @@ def _compare(args: argparse.Namespace) -> int:
         kind = exp["oracle"] if is_golden(exp) else guess_oracle(expected)
         if kind not in ORACLES:
             raise OracleInputError(f"EXPECTED: a golden file of the {kind!r} oracle ('compare' takes element, "
-                                   "separation, fracture and trace outputs)")
+                                   "separation, fracture, cohesive and trace outputs)")
         if args.rtol is not None and not (math.isfinite(args.rtol) and args.rtol >= 0):
             raise OracleInputError(f"--rtol: must be a finite number >= 0, got {args.rtol}")
         tol = _tolerance_and_input(args, exp, kind, expected)

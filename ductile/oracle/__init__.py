@@ -7,6 +7,8 @@
 * ``trace``: a step-level trace of a small simulation, ductile's own step
   (:func:`ductile.oracle.trace.trace_oracle`; ``_trace_compare``: its per-step floors, the
   numbering-free step-by-step comparison and the replay cases);
+* ``cohesive``: the cohesive law of crack face pairs (:func:`ductile.oracle.cohesive.cohesive_oracle`;
+  ``_cohesive_compare``: its floors and comparison);
 * ``compare``: two outputs under the tolerance rule, fracture outputs canonically
   (``_fracture_check``: the strict checks of a fracture output; ``_fracture_compare``:
   the numbering-free comparison; ``_floors``: the floor terms the rules share);
@@ -16,7 +18,7 @@
 * ``_schema``: the strict validator of the schema subset their schemas use.
 
 The command line is :mod:`ductile.cli.oracle`; the contracts are in
-``docs/oracle-element.md``, ``docs/oracle-separation.md``, ``docs/oracle-fracture.md``,
+``docs/oracle-element.md``, ``docs/oracle-separation.md``, ``docs/oracle-fracture.md``, ``docs/oracle-cohesive.md``,
 ``docs/oracle-tolerance.md``, ``docs/oracle-conform.md`` and ``ductile/schemas/``.
 """
 

@@ -1,7 +1,7 @@
 """``ductile oracle conform -- COMMAND...``: certify another implementation against the oracle contract.
 
 The command under test is run once per case as ``COMMAND... ORACLE`` (``ORACLE`` one of
-``element``, ``separation``, ``fracture``, ``trace``, appended as the last argument), with the oracle input
+``element``, ``separation``, ``fracture``, ``cohesive``, ``trace``, appended as the last argument), with the oracle input
 as JSON on stdin; it must write the oracle's output document as JSON on stdout and exit 0
 (``docs/oracle-conform.md``). The cases are every golden file (``verification/golden``) and a
 seeded set of generated cases per oracle (:mod:`ductile.oracle.cases`, expected outputs from
@@ -32,13 +32,15 @@ from ._json import parse_json, to_json
 __all__ = ["CONTRACT_VERSION", "TIERS", "ORACLE_NAMES", "Result", "golden_dir", "run_case", "conform", "report_lines", "report_json"]
 
 #: Version of the oracle contract the report certifies against (docs, schemas, golden files, tolerance
-#: rule). 1.x: element, separation and fracture oracles; 1.2 added the trace's step protocol and replay.
+#: rule). 1.x: element, separation and fracture oracles; 1.2 added the trace's step protocol and replay,
+#: and the cohesive oracle with cohesive_pairs.json.
 CONTRACT_VERSION = "1.2"
 #: tier and reason per case kind (golden file prefix or generated oracle)
 TIERS: dict[str, tuple[str, str]] = {
     "element_": ("must-pass", "the element oracle's contract (docs/oracle-element.md)"),
     "separation_": ("must-pass", "the separation oracle's contract (docs/oracle-separation.md)"),
     "fracture_": ("must-pass", "the fracture oracle's contract (docs/oracle-fracture.md)"),
+    "cohesive_": ("must-pass", "the cohesive oracle's contract (docs/oracle-cohesive.md)"),
     "trace_": ("informative", "the trace's step protocol (docs/oracle-conform.md, 'The trace'): a whole "
                               "simulation beyond the three oracles, run and reported; --trace-must-pass makes "
                               "it (and its replay) must-pass"),
@@ -47,12 +49,13 @@ TIERS: dict[str, tuple[str, str]] = {
     "generated/fracture": ("must-pass", "seeded events of the fracture contract"),
 }
 #: the oracles a conforming command answers (the ``ORACLE`` argument)
-ORACLE_NAMES = ("element", "separation", "fracture", "trace")
+ORACLE_NAMES = ("element", "separation", "fracture", "cohesive", "trace")
 #: the golden files --quick takes (one or two per oracle, small inputs)
 QUICK_GOLDEN = ("element_uniaxial.json", "element_sliver_far.json", "element_plastic.json",
                 "separation_cube5_stretched.json", "separation_cube5_rigid.json",
                 "fracture_one_tet_two_cuts.json", "fracture_two_tets_node_off_face.json",
-                "fracture_one_tet_quality_bound.json")
+                "fracture_one_tet_quality_bound.json",
+                "cohesive_pairs.json")
 
 
 @dataclass
