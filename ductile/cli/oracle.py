@@ -95,9 +95,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     f.add_argument("--seed", type=int, default=2026, help="seed of the generated cases (default 2026)")
     f.add_argument("--timeout", type=float, default=120.0, help="seconds per case (default 120)")
     f.add_argument("--json", metavar="FILE", help="also write the report as JSON to FILE")
-    f.add_argument("--oracle", action="append", choices=("element", "separation", "fracture", "trace"),
+    f.add_argument("--oracle", action="append", choices=("element", "separation", "fracture", "cohesive", "trace"),
                    dest="oracles", metavar="ORACLE", help="only the cases of this oracle (repeatable; default all: "
-                   "element, separation, fracture, trace)")
+                   "element, separation, fracture, cohesive, trace)")
     f.add_argument("--trace-must-pass", action="store_true", help="the trace's cases (from the start and the "
                    "replay of each step) are must-pass instead of informative")
     f.add_argument("command", nargs=argparse.REMAINDER, metavar="-- COMMAND...",
