@@ -35,7 +35,7 @@ ALLOWED = {
         "json.dumps' default= hook signals an unserialisable object with TypeError (the json protocol)",
     ("ductile/sweep/spec.py", "_toml_value", "TypeError"):
         "the same protocol as json's default=: scene_toml catches the TypeError and returns None",
-    ("ductile/output/ownership.py", "put", "OSError"):
+    ("ductile/output/ownership.py", "replace_atomically", "OSError"):
         "re-raises the operating system's disk-full error with the final file's name in place of the "
         "temporary one; it stays an OSError with its errno",
     ("ductile/output/rundir.py", "request_stop", "KeyboardInterrupt"):

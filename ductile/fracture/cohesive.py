@@ -33,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from ..errors import ParamError
+from ..errors import InputError, ParamError
 from ..kernels import cohesive as law_kernel
 from ..kernels import ops
 
@@ -370,7 +370,7 @@ class CohesiveInterface:
         :meth:`load_arrays`)."""
         kappa = np.asarray(kappa, dtype=np.float64)
         if kappa.shape != (self.n_points,):
-            raise ValueError(f"set_history: {kappa.shape} values for {self.n_points} points")
+            raise InputError(f"set_history: {kappa.shape} values for {self.n_points} points")
         self.kappa = kappa.copy()
         self._D = law_kernel.dissipation_density(self.kappa, self.stiffness, self.law.sigma_c, self.law.delta_c)
 
