@@ -29,6 +29,7 @@ __all__ = [
     "face_keys",
     "face_adjacency",
     "boundary_faces",
+    "boundary_faces_and_elements",
     "LOCAL_FACES",
 ]
 
@@ -145,10 +146,16 @@ def face_adjacency(tets: np.ndarray) -> np.ndarray:
 
 def boundary_faces(tets: np.ndarray, adjacency: np.ndarray | None = None) -> np.ndarray:
     """Boundary triangles, outward oriented for positive elements, ``(k, 3)``."""
+    return boundary_faces_and_elements(tets, adjacency)[0]
+
+
+def boundary_faces_and_elements(tets: np.ndarray, adjacency: np.ndarray | None = None
+                                ) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles of :func:`boundary_faces` and the element each belongs to, ``(k, 3)`` and ``(k,)``."""
     if adjacency is None:
         adjacency = face_adjacency(tets)
     e, k = np.nonzero(adjacency < 0)
-    return np.asarray(tets)[e[:, None], LOCAL_FACES[k]]
+    return np.asarray(tets)[e[:, None], LOCAL_FACES[k]], e
 
 
 def _check_connectivity(t: np.ndarray, n: int) -> None:

@@ -33,6 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from .. import element as el
 from ..errors import InputError, ParamError
 from ..kernels import cohesive as law_kernel
 from ..kernels import ops
@@ -130,12 +131,12 @@ class CohesivePoints:
 
 def _face_frames(tri: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit normals (right-handed in the node order), areas and longest edges of triangles ``(F, 3, 3)``."""
-    c = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    a2 = np.linalg.norm(c, axis=1)
+    av = el.triangle_area_vectors(tri)
+    area = np.linalg.norm(av, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        n = c / a2[:, None]
+        n = av / area[:, None]
     edges = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 1], tri[:, 0] - tri[:, 2]], axis=1)
-    return n, 0.5 * a2, np.linalg.norm(edges, axis=2).max(axis=1)
+    return n, area, np.linalg.norm(edges, axis=2).max(axis=1)
 
 
 def locate(points: np.ndarray, normals: np.ndarray, tri: np.ndarray, sign: float) -> tuple[np.ndarray, np.ndarray]:
@@ -330,10 +331,9 @@ class CohesiveInterface:
     # ---- evaluation --------------------------------------------------------------------------
     def _normals(self, x: np.ndarray) -> np.ndarray:
         """Current unit outward normals of the crack faces ``(F, 3)``."""
-        P = x[self.faces]
-        c = np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0])
+        av = el.triangle_area_vectors(x[self.faces])
         with np.errstate(invalid="ignore", divide="ignore"):
-            return c / np.sqrt(np.einsum("ij,ij->i", c, c))[:, None]
+            return av / np.sqrt(np.einsum("ij,ij->i", av, av))[:, None]
 
     def point_state(self, x: np.ndarray) -> CohesivePoints:
         """The law at every point at positions ``x`` (no history update; docs/method.md §18.1-18.4)."""
@@ -346,9 +346,8 @@ class CohesiveInterface:
                   & (np.einsum("ij,ij->i", d, d) < np.repeat(self.size, 3) ** 2))
         t = np.empty((3, len(d)))
         with ops.ieee():
-            kappa, psi, psi_c, D = law_kernel.traction(d.T, own.T, self.kappa, self.stiffness, facing, law.sigma_c,
-                                                       law.delta_c, law.shear_factor ** 2, t)
-            delta = law_kernel.effective_opening(d.T, own.T, law.shear_factor ** 2)[0]
+            delta, kappa, psi, psi_c, D = law_kernel.traction(d.T, own.T, self.kappa, self.stiffness, facing,
+                                                              law.sigma_c, law.delta_c, law.shear_factor ** 2, t)
         return CohesivePoints(d, own, facing, delta, kappa, t.T, psi, psi_c, D)
 
     def evaluate(self, x: np.ndarray, update: bool = False) -> CohesiveForces:
@@ -375,9 +374,11 @@ class CohesiveInterface:
         self._D = law_kernel.dissipation_density(self.kappa, self.stiffness, self.law.sigma_c, self.law.delta_c)
 
     def energies(self, x: np.ndarray) -> float:
-        """Stored cohesive plus contact energy at ``x`` [J] (no history update)."""
-        r = self.evaluate(x)
-        return r.elastic + r.contact
+        """Stored cohesive plus contact energy at ``x`` [J] (no history update, no forces)."""
+        if self.n_points == 0:
+            return 0.0
+        p = self.point_state(x)
+        return float(self.weight @ p.stored) + float(self.weight @ p.contact)
 
     def node_stiffness(self, n_nodes: int) -> np.ndarray:
         """Per node, ``sum_p w_p k_p max(1, beta^2) |O_pi|``: the diagonal of the penalty springs'

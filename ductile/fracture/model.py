@@ -41,7 +41,7 @@ import numpy as np
 from ..errors import InputError
 from .. import element as el
 from ..material import Material
-from ..mesh import LOCAL_FACES, boundary_faces, face_adjacency
+from ..mesh import boundary_faces, boundary_faces_and_elements
 from ..physics import ElementState, check_finite
 from ..params import FractureParams
 from .averaging import averaged_stress, averaging_operator, update_rows
@@ -414,8 +414,7 @@ class FractureModel:
         table[:self._n_initial, 0] = np.arange(self._n_initial)
         for k, sup in self._support.items():
             table[k, :len(sup)] = sup
-        elem, local = np.nonzero(face_adjacency(state.tets) < 0)
-        tri = np.asarray(state.tets)[elem[:, None], LOCAL_FACES[local]]
+        tri, elem = boundary_faces_and_elements(state.tets)
         if len(tri) == 0:
             return tri, elem
         u = np.sort(table[o[tri]].reshape(len(tri), 12), axis=1)

@@ -74,9 +74,10 @@ def traction(d, n, kappa_old, k, facing, sigma_c, delta_c, beta2, t):
 
     Returns
     -------
-    kappa, psi, psi_contact, D : scalars per point
-        The new history, the stored cohesive energy ``S delta^2 / 2`` and contact energy
-        ``k min(d_n, 0)^2 / 2`` per unit area [J/m^2], and the dissipation density at ``kappa``.
+    delta, kappa, psi, psi_contact, D : scalars per point
+        The effective opening [m], the new history, the stored cohesive energy ``S delta^2 / 2`` and
+        contact energy ``k min(d_n, 0)^2 / 2`` per unit area [J/m^2], and the dissipation density at
+        ``kappa``.
     """
     delta, dn, s0, s1, s2 = effective_opening(d, n, beta2)
     dnp = ops.maximum(dn, 0.0)
@@ -89,4 +90,4 @@ def traction(d, n, kappa_old, k, facing, sigma_c, delta_c, beta2, t):
     t[2] = S * beta2 * s2 + normal * n[2]
     psi = 0.5 * S * delta * delta
     psi_contact = 0.5 * k * dnm * dnm
-    return kappa, psi, psi_contact, dissipation_density(kappa, k, sigma_c, delta_c)
+    return delta, kappa, psi, psi_contact, dissipation_density(kappa, k, sigma_c, delta_c)
