@@ -16,9 +16,9 @@ uniform element sizes ``h`` (:data:`LEVELS`, 18 to 7 mm). Measured per run
   (the step before the first split) and the *peak* force; it is checked once
   per run against minus the internal forces on the right grip's nodes
   (``ledger_vs_internal_rel``);
-* crack area (one side, rest configuration, every crack face as
-  ``summary.json`` counts it, :func:`ductile.fracture.fragments.crack_orientation`)
-  over the ligament ``(W - a) B = 2e-3 m^2``; the area-weighted mean angle
+* crack area (one side, rest configuration: every crack face as
+  ``summary.json`` counts it; with cohesive faces the open ones, past ``delta_c``, and the
+  inserted area beside it) over the ligament ``(W - a) B = 2e-3 m^2``; the area-weighted mean angle
   between the crack normals and the load axis x and the fraction of the crack
   area within 15 degrees of mode I;
 * fragments: all, and those above 1 % of the volume;
@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from ductile import element as el
-from ductile.fracture.fragments import crack_orientation, fragments
+from ductile.fracture.fragments import fragments
 from ductile.meshing import from_geo
 from ductile.scene import build_simulation, load_scene
 
@@ -300,11 +300,10 @@ def _measure(sim, hook: _GripForce) -> dict[str, Any]:
     s, m = sim.state, sim.model
     tri, open_ = _open_faces(sim)
     area, ang = face_angles(s.rest, tri)
+    inserted = float(area.sum() / 2)  # both sides are listed: one side's area
     area = area * open_
-    crack = crack_orientation(s.rest, tri, AXIS)
-    inserted = crack["area"]
-    crack["area"] = float(area.sum() / 2)
-    crack["angle_deg"] = float((ang * area).sum() / area.sum()) if area.sum() > 0 else math.nan
+    crack = {"faces": int(len(tri) // 2), "area": float(area.sum() / 2),
+             "angle_deg": float((ang * area).sum() / area.sum()) if area.sum() > 0 else math.nan}
     lig = (PLATE["W"] - PLATE["a"]) * PLATE["B"]
     fr = fragments(s)
     vol = fr["volume"] / fr["volume"].sum()
