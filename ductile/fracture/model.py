@@ -241,9 +241,12 @@ class FractureModel:
         return self._averaging[1]
 
     def _update_averaging(self, state: State, key: tuple[int, int, int], changed: set[int]) -> None:
-        """After this step's events: recompute only the operator rows near ``changed`` nodes."""
+        """After this step's events: recompute only the operator rows near ``changed`` nodes (none: no split)."""
         if self._averaging is None or self._averaging[0] != key:
             return  # no operator of the mesh before the events: the next detection builds one
+        if not changed:  # events that split nothing leave the mesh, hence every row, as it was
+            self._averaging = ((state.n_nodes, state.n_elements, len(self.events)), self._averaging[1])
+            return
         W, k = update_rows(self._averaging[1], state.rest, state.tets, state.vol, self.averaging_radius,
                            np.fromiter(changed, dtype=np.int64, count=len(changed)))
         self._averaging = ((state.n_nodes, state.n_elements, len(self.events)), W)
@@ -362,7 +365,7 @@ class FractureModel:
                 touched.update(int(u) for v, cs in sep for u in (v, *cs))
             self._pad_fields(state)
         if self.averaging_radius > 0:
-            self._update_averaging(state, mesh_key, touched)
+            self._update_averaging(state, mesh_key, touched if n_events else set())
         if self.cohesive is not None and n_events:
             self.rebuild_cohesive(state)
         return out
