@@ -36,7 +36,8 @@ the local criterion on D/h = 10.
 (``crack_speed.toml``, ``notched_strip.geo``) stretched over 1 ms and held;
 the crack-tip speed from the split events (:func:`tip_history`,
 :func:`tip_speeds`) against the Rayleigh speed from E, nu, rho
-(:func:`rayleigh_speed`, the exact root), on two meshes.
+(:func:`rayleigh_speed`, the exact root), on two meshes; the same two runs with
+cohesive crack faces (the scene's ``fracture_energy``) beside them, unchecked.
 
 ``validation_kalthoff``: the Kalthoff-Winkler impact (``kalthoff.toml``,
 ``kalthoff.geo``: the symmetric half plate of steel, the edge below the notch
@@ -456,17 +457,21 @@ def crack_speed_run(h: float, fracture: dict[str, Any] | None = None) -> dict[st
             **waves}
 
 
-def crack_speed_figure(series: list[dict[str, Any]]):
-    """Tip position and tip speed against time per mesh with ``c_R`` drawn, and the split nodes of the finest."""
+def crack_speed_figure(series: list[dict[str, Any]], cohesive: list[dict[str, Any]] | None = None):
+    """Tip position and tip speed against time per mesh with ``c_R`` drawn, and the split nodes of the finest.
+
+    ``cohesive``: the same meshes with cohesive crack faces, drawn dashed (open markers) in the same colours.
+    """
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(1, 3, figsize=(15, 4.4))
     cr = series[0]["c_R"]
-    for r in series:
+    runs = [(r, f"C{i}", False) for i, r in enumerate(series)] + [(r, f"C{i}", True) for i, r in enumerate(cohesive or [])]
+    for r, colour, coh in runs:
         tip, v = np.asarray(r["tip"]).reshape(-1, 2), np.asarray(r["speeds"]).reshape(-1, 2)
-        lab = f"h = {1e3 * r['h']:.0f} mm ({r['elements']} tets)"
-        axs[0].step(1e3 * tip[:, 0], 1e3 * tip[:, 1], where="post", label=lab)
-        axs[1].plot(1e3 * v[:, 0], v[:, 1], "o", ms=3, label=lab)
+        lab = f"h = {1e3 * r['h']:.0f} mm ({r['elements']} tets)" + (", cohesive" if coh else "")
+        axs[0].step(1e3 * tip[:, 0], 1e3 * tip[:, 1], where="post", color=colour, ls="--" if coh else "-", label=lab)
+        axs[1].plot(1e3 * v[:, 0], v[:, 1], "o", ms=3, color=colour, mfc="none" if coh else colour, label=lab)
     axs[0].set(xlabel="t [ms]", ylabel="tip x [mm]", title="crack tip (farthest split in the band)")
     axs[0].legend(fontsize=8)
     axs[1].axhline(cr, color="k", ls="--", lw=1, label=f"$c_R$ = {cr:.2f} m/s (Rayleigh root)")
@@ -497,10 +502,12 @@ def crack_speed_figure(series: list[dict[str, Any]]):
               ], quick=False)
 def validation_crack_speed(ctx: Context) -> Outcome:
     series = [crack_speed_run(h) for h in SPEED_H]
+    cohesive = [crack_speed_run(h, {"cohesive": True}) for h in SPEED_H]  # reported beside the checks
     measured = {"max_speed_over_c_R": max(r["max_speed"] / r["c_R"] for r in series),
                 "crack_reached_over_ligament": min((max(x for _, x in r["tip"]) - 0.03) / 0.17 if r["tip"] else 0.0
                                                    for r in series)}
-    return Outcome(measured=measured, details={"series": series}, figure=crack_speed_figure(series))
+    return Outcome(measured=measured, details={"series": series, "cohesive": cohesive},
+                   figure=crack_speed_figure(series, cohesive))
 
 
 # ---- Kalthoff-Winkler impact ---------------------------------------------------------------------------
