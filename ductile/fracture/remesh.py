@@ -57,7 +57,7 @@ edges: no work proportional to the mesh size.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -220,8 +220,17 @@ class _Geometry:
     d: dict[int, float]                 # signed distance to the plane per star node
     sign: dict[int, int]                # -1, 0, 1 per star node (changed by snapping)
     scale: float                        # longest star extent (world); world coordinates are divided by it
-    edges: list[tuple[int, int]]        # candidate edges (a < b), sorted
-    first: dict[tuple[int, int], int]   # per candidate edge: its end with the smaller rest-then-world key
+    edges: list[tuple[int, int]]        # candidate edges (a < b), in no particular order
+    key: Callable[[int], tuple[float, ...]]  # a node's rest-then-world coordinates (the geometric order)
+
+    def order(self, e: tuple[int, int]) -> tuple[Any, ...]:
+        """Sort key of an edge: its ends' keys, the smaller first, then the edge (ties only between copies)."""
+        ka, kb = self.key(e[0]), self.key(e[1])
+        return (min(ka, kb), max(ka, kb), e)
+
+    def first(self, e: tuple[int, int]) -> int:
+        """The end of edge ``e`` with the smaller rest-then-world key."""
+        return e[0] if self.key(e[0]) <= self.key(e[1]) else e[1]
 
 
 @dataclass
@@ -272,24 +281,27 @@ def _geometry(state: State, topo: Topology, node: int, nrm: np.ndarray, star: li
     # bisection order by geometry, not by labels (project rule): the triangulation a sequence of
     # bisections leaves depends on the order, and a renumbered mesh must give the same triangulation.
     # Key: the ends' rest then world coordinates, lexicographically smaller end first; index last (ties
-    # only between coincident copies)
+    # only between coincident copies). Computed only for the nodes of edges that are cut: most events
+    # at crack faces cut nothing.
+    keys: dict[int, tuple[float, ...]] = {}
+
     def _geo(v: int) -> tuple[float, ...]:
-        return tuple(np.asarray(state.rest[v], dtype=np.float64).tolist()) + tuple(_xw(state, v).tolist())
+        k = keys.get(v)
+        if k is None:
+            k = keys[v] = tuple(np.asarray(state.rest[v], dtype=np.float64).tolist()) + tuple(_xw(state, v).tolist())
+        return k
 
-    keys = {v: _geo(v) for e in edges for v in e}
-
-    def _edge_order(e: tuple[int, int]) -> tuple[Any, ...]:
-        ka, kb = keys[e[0]], keys[e[1]]
-        return (min(ka, kb), max(ka, kb), e)
-
-    first = {(a, b): (a if keys[a] <= keys[b] else b) for a, b in edges}
-    return _Geometry(star, d, sign, scale, sorted(edges, key=_edge_order), first)
+    return _Geometry(star, d, sign, scale, list(edges), _geo)
 
 
 def _cuts(g: _Geometry) -> list[tuple[int, int, float]]:
-    """Edges whose ends have strictly opposite signs, with their parameter from the lower end."""
+    """Edges whose ends have strictly opposite signs, in the geometric order, with their parameter from the lower end.
+
+    Sorting the cut edges alone gives the order the sorted candidate list would: the key is a total order.
+    """
     d, sign = g.d, g.sign
-    return [(a, b, d[a] / (d[a] - d[b])) for a, b in g.edges if sign[a] * sign[b] < 0]
+    cut = sorted(((a, b) for a, b in g.edges if sign[a] * sign[b] < 0), key=g.order)
+    return [(a, b, d[a] / (d[a] - d[b])) for a, b in cut]
 
 
 def _snap_initial(g: _Geometry, snap: float) -> list[int]:
@@ -393,7 +405,7 @@ def _snap_bad(g: _Geometry, cuts: list[tuple[int, int, float]], bad: set[int]) -
     out = []
     for ci in sorted(bad):
         a, b, _ = cuts[ci]
-        p = g.first[(a, b)]
+        p = g.first((a, b))
         q = b if p == a else a
         v = p if g.d[p] / (g.d[p] - g.d[q]) <= 0.5 else q
         if g.sign[v] != 0:
