@@ -22,7 +22,8 @@ def test_quick_suite_passes(tmp_path):
             assert k["reason"] and k["measured"] is not None
     assert "cases passed" in out.stdout
     assert (tmp_path / "results" / "summary.md").read_text().count("| pass |") >= len(results)
-    # budget: the quick suite runs in under four minutes on the 2-core CI machine. Measured as
-    # CPU time of the child (the suite is single-threaded), so that other jobs sharing the machine
-    # during development do not make the test flaky; on an idle machine wall time equals it.
-    assert cpu < 240.0, cpu
+    # budget: the quick suite ran in under four minutes on the 2-core CI machine before the quick
+    # validation variants, which may add 60 s (torsion 22 s, crack speed 36 s, each measured alone).
+    # Measured as CPU time of the child (the suite is single-threaded), so that other jobs sharing the
+    # machine during development do not make the test flaky; on an idle machine wall time equals it.
+    assert cpu < 300.0, cpu

@@ -17,7 +17,8 @@ Theory of Elasticity, 3rd ed. 1970, §101). Measured with the averaged stress
 measure of the scene on the mesh series ``TORSION_H`` (h/R = 0.5, 0.35, 0.25;
 the checks bind on h/R <= 0.35, about three elements across the radius)
 and, beside it on the finest, the local stress criterion
-(``averaging_radius = 0``): the torque on the turned end at the step before
+(``averaging_radius = 0``) and the averaged measure with cohesive crack faces
+(the scene's ``fracture_energy``; unchecked): the torque on the turned end at the step before
 the first split (the internal forces on its nodes, moments about the axis),
 the mean angle between the split normals of the 2 ms after it and the axis,
 and the area-weighted mean angle of the crack faces then
@@ -29,8 +30,8 @@ between two frictionless 20-degree jaws (prescribed normal velocity on their
 arcs); the indirect tensile strength ``2 P_max / (pi D t)`` against
 ``fracture_stress`` (Hondros' arc factor :func:`hondros_factor` reported
 beside it) and the crack faces' distance from the loaded diameter, on
-D/h = 8, 10, 13.3 (checks on the two finest) with the averaged measure and
-the local criterion on D/h = 10.
+D/h = 8, 10, 13.3 (checks on the two finest) with the averaged measure, and
+on D/h = 10 the local criterion and cohesive crack faces beside them.
 
 ``validation_crack_speed``: a strip with an edge V notch
 (``crack_speed.toml``, ``notched_strip.geo``) stretched over 1 ms and held;
@@ -38,6 +39,7 @@ the crack-tip speed from the split events (:func:`tip_history`,
 :func:`tip_speeds`) against the Rayleigh speed from E, nu, rho
 (:func:`rayleigh_speed`, the exact root), on two meshes; the same two runs with
 cohesive crack faces (the scene's ``fracture_energy``) beside them, unchecked.
+The quick variant runs the coarser mesh only (h = 12 mm), free faces.
 
 ``validation_kalthoff``: the Kalthoff-Winkler impact (``kalthoff.toml``,
 ``kalthoff.geo``: the symmetric half plate of steel, the edge below the notch
@@ -173,8 +175,11 @@ def _face_angles(points: np.ndarray, tri: np.ndarray, axis: np.ndarray) -> list[
     return [[float(x), float(y) / 4] for x, y in zip(ang, a)]  # area / 2 per face, halved for the two sides
 
 
-def torsion_figure(series: list[dict[str, Any]], local: dict[str, Any]):
-    """Torque-twist curves with the onsets, the crack unrolled on the surface, and the crack-face angles."""
+def torsion_figure(series: list[dict[str, Any]], local: dict[str, Any], cohesive: dict[str, Any] | None = None):
+    """Torque-twist curves with the onsets, the crack unrolled on the surface, and the crack-face angles.
+
+    ``local``: the finest mesh with the local criterion; ``cohesive``: the same mesh with the averaged measure
+    and cohesive crack faces (both drawn beside the averaged series)."""
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(1, 3, figsize=(15, 4.4))
@@ -183,10 +188,12 @@ def torsion_figure(series: list[dict[str, Any]], local: dict[str, Any]):
     th = np.linspace(0.0, 1.15 * ref["theta_pred"], 2)
     ax.plot(th, ref["stiffness_pred"] * th, "k:", lw=1, label="Saint-Venant $T = GJ\\theta/L$")
     ax.axhline(ref["torque_pred"], color="k", lw=1, ls="--", label="$\\pi R^3\\sigma_f/2$")
-    for r in series + [local]:
+    extra = [local] + ([cohesive] if cohesive else [])
+    for r in series + extra:
         hh = np.asarray(r["history"])
-        lab = f"h/R = {r['h'] / 0.05:.2f}" + (", local" if r is local else ", averaged")
-        (ln,) = ax.plot(hh[:, 0], hh[:, 1], lw=1.2, ls="-." if r is local else "-", label=lab)
+        kind = "local" if r is local else "cohesive" if r is cohesive else "averaged"
+        lab = f"h/R = {r['h'] / 0.05:.2f}, {kind}"
+        (ln,) = ax.plot(hh[:, 0], hh[:, 1], lw=1.2, ls={"local": "-.", "cohesive": "--"}.get(kind, "-"), label=lab)
         ax.plot(r["onset"]["theta"], r["onset"]["torque"], "o", color=ln.get_color())
     ax.set(xlabel="twist of the top [rad]", ylabel="torque on the top [N m]", title="onset (dots): first split")
     ax.legend(fontsize=7)
@@ -203,10 +210,11 @@ def torsion_figure(series: list[dict[str, Any]], local: dict[str, Any]):
     ax.set(xlabel="R phi [m] (surface unrolled)", ylabel="z [m]", aspect="equal",
            title=f"split nodes, h/R = {ref['h'] / 0.05:.2f}; dashed: 45 deg")
     ax = axs[2]
-    for r in (ref, local):
+    for r in [ref] + extra:
         fa = np.asarray(r["face_angles_deg"]).reshape(-1, 2)
-        ax.hist(fa[:, 0], bins=np.arange(0, 91, 5), weights=fa[:, 1] / max(fa[:, 1].sum(), 1e-300), alpha=0.6,
-                label=f"{'local' if r is local else 'averaged'}: mean {r['crack']['angle_deg']:.1f} deg")
+        kind = "local" if r is local else "cohesive" if r is cohesive else "averaged"
+        ax.hist(fa[:, 0], bins=np.arange(0, 91, 5), weights=fa[:, 1] / max(fa[:, 1].sum(), 1e-300), alpha=0.5,
+                label=f"{kind}: mean {r['crack']['angle_deg']:.1f} deg")
     ax.axvline(45.0, color="k", ls="--", lw=1)
     ax.set(xlabel="crack-face normal to the axis [deg]", ylabel="area fraction",
            title=f"crack faces 2 ms after onset, h/R = {ref['h'] / 0.05:.2f}")
@@ -235,8 +243,9 @@ def validation_torsion(ctx: Context) -> Outcome:
     if ctx.quick:
         return Outcome(measured=measured, details={"averaged": series})
     local = torsion_run(hs[-1], {"averaging_radius": 0.0})
-    return Outcome(measured=measured, details={"averaged": series, "local": local},
-                   figure=torsion_figure(series, local))
+    cohesive = torsion_run(hs[-1], {"cohesive": True})  # the averaged measure with cohesive faces, unchecked
+    return Outcome(measured=measured, details={"averaged": series, "local": local, "cohesive": cohesive},
+                   figure=torsion_figure(series, local, cohesive))
 
 
 # ---- Brazilian disc ------------------------------------------------------------------------------------
@@ -327,20 +336,24 @@ def _disc_panel(ax, r: dict[str, Any], label: str) -> None:
     ax.legend(fontsize=7, loc="lower right")
 
 
-def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any] | None):
-    """Load against jaw closure per mesh with the splitting load, and the crack in the disc's plane (each criterion)."""
+def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any] | None,
+                     cohesive: dict[str, Any] | None = None):
+    """Load against jaw closure per mesh with the splitting load, and the crack in the disc's plane (each criterion;
+    ``cohesive``: the averaged measure with cohesive crack faces)."""
     import matplotlib.pyplot as plt
 
-    fig, axs = plt.subplots(1, 3 if local else 2, figsize=(15 if local else 10, 4.6))
+    extra = [r for r in (local, cohesive) if r]
+    fig, axs = plt.subplots(1, 2 + len(extra), figsize=(5 * (2 + len(extra)), 4.6))
     ax = axs[0]
     pf = series[0]["load_pred"]
     ax.axhline(pf, color="k", ls="--", lw=1, label="$\\pi D t \\sigma_f / 2$")
     ax.axhline(pf / series[0]["hondros_factor"], color="k", ls=":", lw=1, label="same, Hondros' 20-deg arc")
     ax.axhspan(0.9 * pf, 1.1 * pf, color="0.9", zorder=0, label="target +- 10 %")
-    for r in series + ([local] if local else []):
+    for r in series + extra:
         hh = np.asarray(r["history"])
-        lab = f"D/h = {0.1 / r['h']:.1f}" + (", local" if r is local else ", averaged")
-        (ln,) = ax.plot(1e3 * hh[:, 0], hh[:, 1], ls="-." if r is local else "-", lw=1.2, label=lab)
+        kind = "local" if r is local else "cohesive" if r is cohesive else "averaged"
+        (ln,) = ax.plot(1e3 * hh[:, 0], hh[:, 1], ls={"local": "-.", "cohesive": "--"}.get(kind, "-"), lw=1.2,
+                        label=f"D/h = {0.1 / r['h']:.1f}, {kind}")
         if r["onset"]:
             ax.plot(1e3 * 2 * 0.025 * r["onset"]["t"], r["onset"]["load"], "o", color=ln.get_color())
     lo = min(1e3 * np.asarray(r["history"])[-1, 0] for r in series) * 0.8
@@ -348,8 +361,8 @@ def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any] | None)
            title="load (dots: first split)")
     ax.legend(fontsize=7)
     _disc_panel(axs[1], series[-1], "averaged")
-    if local:
-        _disc_panel(axs[2], local, "local")
+    for ax, r in zip(axs[2:], extra):
+        _disc_panel(ax, r, "local" if r is local else "cohesive")
     fig.tight_layout()
     return fig
 
@@ -371,8 +384,9 @@ def validation_brazilian(ctx: Context) -> Outcome:
     measured = {"strength_rel_err": max(abs(r["strength_ratio"] - 1.0) for r in checked),
                 "crack_offset_over_D": max(r["crack_offset_over_D"] for r in checked)}
     local = brazilian_run(BRAZIL_H_CHECKED, {"averaging_radius": 0.0})  # the coarsest checked mesh: cost
-    return Outcome(measured=measured, details={"averaged": series, "local": local},
-                   figure=brazilian_figure(series, local))
+    cohesive = brazilian_run(BRAZIL_H_CHECKED, {"cohesive": True})  # the averaged measure with cohesive faces
+    return Outcome(measured=measured, details={"averaged": series, "local": local, "cohesive": cohesive},
+                   figure=brazilian_figure(series, local, cohesive))
 
 
 # ---- crack speed ---------------------------------------------------------------------------------------
@@ -499,13 +513,16 @@ def crack_speed_figure(series: list[dict[str, Any]], cohesive: list[dict[str, An
               Check("crack_reached_over_ligament", 0.5,
                     "the measurement needs a running crack: its tip must cross half the 0.17 m ligament "
                     "within the 8 ms run, on every mesh", op=">="),
-              ], quick=False)
+              ], quick=True)
 def validation_crack_speed(ctx: Context) -> Outcome:
-    series = [crack_speed_run(h) for h in SPEED_H]
-    cohesive = [crack_speed_run(h, {"cohesive": True}) for h in SPEED_H]  # reported beside the checks
+    # quick: the coarsest mesh alone, without the cohesive runs (36 s CPU with numpy; the torsion variant 22 s)
+    series = [crack_speed_run(h) for h in (SPEED_H[:1] if ctx.quick else SPEED_H)]
     measured = {"max_speed_over_c_R": max(r["max_speed"] / r["c_R"] for r in series),
                 "crack_reached_over_ligament": min((max(x for _, x in r["tip"]) - 0.03) / 0.17 if r["tip"] else 0.0
                                                    for r in series)}
+    if ctx.quick:
+        return Outcome(measured=measured, details={"series": series})
+    cohesive = [crack_speed_run(h, {"cohesive": True}) for h in SPEED_H]  # reported beside the checks
     return Outcome(measured=measured, details={"series": series, "cohesive": cohesive},
                    figure=crack_speed_figure(series, cohesive))
 
