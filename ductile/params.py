@@ -428,7 +428,7 @@ class FractureParams(_Params):
     shielding_radius: float = param(0.0, "cohesive faces only: a crack grows only through its front and no new "
                                     "crack starts within this rest distance of a crack face: a failing node on a "
                                     "crack face off the front, or off the crack within this distance, does not "
-                                    "fail (docs/method.md §18.7); 0 = off",
+                                    "fail unless past twice its threshold (docs/method.md §18.7); 0 = off",
                                     unit="m", lo=0.0)
 
     def __post_init__(self) -> None:

@@ -199,3 +199,33 @@ def test_front_pins_keep_the_flanks_whole(saved):
                 cut_without += hit
         tried += 1
     assert tried > 0 and cut_without > 0 and cut_with == 0
+
+
+def test_shielding_holds_a_node_only_up_to_its_margin(saved):
+    # docs/method.md §18.7: a node shielding holds (a flank node, or a node off the crack within the radius) fails
+    # only past SHIELD_MARGIN = 2 times its threshold, and such a node is cut without front pins; a front node and a
+    # node far from the crack fail past the threshold itself. The expectation is the rule read off the sets of the
+    # test above, on hand-made measures 1 % either side of each bound (no other rounding enters).
+    import dataclasses
+
+    from ductile.fracture.model import SHIELD_MARGIN
+
+    d, sim, _ = saved
+    m, s = sim.model, sim.state
+    m.params = dataclasses.replace(m.params, shielding_radius=0.01)  # some nodes far from every crack face
+    held = m.shielded(s, np.arange(s.n_nodes))
+    on = np.zeros(s.n_nodes, dtype=bool)
+    on[sim.cohesive.faces.ravel()] = True
+    flank, front, near, far = (np.flatnonzero(c) for c in (held & on, on & ~held, held & ~on, ~held & ~on))
+    assert SHIELD_MARGIN == 2.0 and min(map(len, (flank, front, near, far))) >= 2
+    tau = np.full(s.n_nodes, 3.0)
+    vals = np.zeros(s.n_nodes)
+    for group, bound in ((flank, SHIELD_MARGIN), (near, SHIELD_MARGIN), (front, 1.0), (far, 1.0)):
+        vals[group[0]], vals[group[1]] = 0.99 * bound * 3.0, 1.01 * bound * 3.0
+    failing, beyond = m.failing_nodes(s, vals, tau)
+    assert sorted(failing.tolist()) == sorted([flank[1], near[1], front[1], far[1]])
+    assert beyond == {int(flank[1]), int(near[1])}
+    m.params = dataclasses.replace(m.params, shielding_radius=0.0)
+    failing, beyond = m.failing_nodes(s, vals, tau)
+    assert set(failing.tolist()) == {int(g[k]) for g in (flank, near) for k in (0, 1)} | {int(front[1]), int(far[1])}
+    assert beyond == set()

@@ -66,6 +66,12 @@ TIE_RTOL = 1e-12
 #: element force on a node is ``sigma_c a / 3`` (Nanson), docs/method.md §16.
 STRESS_CONSTANT = 1.0 / 3.0
 
+#: A node that shielding holds (``shielding_radius > 0``, docs/method.md §18.7) fails all the same when its
+#: measure exceeds this many times its threshold: twice is beyond the +30-50 % that linear tetrahedra
+#: scatter the stress in a gradient field (§16), so it is load the material carries (a bridge between the
+#: crack's faces), not scatter.
+SHIELD_MARGIN = 2.0
+
 #: Default fracture parameters (scene keys of the ``[fracture]`` table), from
 #: :class:`ductile.params.FractureParams` (where their ranges and meaning are).
 DEFAULTS: dict[str, Any] = {k: v for k, v in FractureParams().as_dict().items() if k != "enabled"}
@@ -317,10 +323,8 @@ class FractureModel:
         else:
             vals, vecs = self.detect(state, es, scatter_op)
             tau = self.thresholds(state, vecs)
-        failing = np.flatnonzero(vals > tau)
         shield = self.params.shielding_radius > 0
-        if shield and failing.size:
-            failing = failing[~self.shielded(state, failing)]
+        failing, beyond = self.failing_nodes(state, vals, tau)
         out: list[dict[str, Any]] = []
         if failing.size == 0:
             return out
@@ -337,7 +341,7 @@ class FractureModel:
                 out.append(self._cap_entry("max_events_per_step", step, t, order[i:].tolist(), touched))
                 break
             d = self.fracture_node(state, node, vecs[node], step=step, t=t, eigenvalue=float(vals[node]),
-                                   pinned=self.front_pins(node) if shield else ())
+                                   pinned=self.front_pins(node) if shield and node not in beyond else ())
             assert self.last_event is not None  # fracture_node always records its event
             touched.update(self.last_event.touched_nodes)
             touched.add(node)
@@ -369,6 +373,20 @@ class FractureModel:
         if self.cohesive is not None and n_events:
             self.rebuild_cohesive(state)
         return out
+
+    def failing_nodes(self, state: State, vals: np.ndarray, tau: float | np.ndarray) -> tuple[np.ndarray, set[int]]:
+        """The nodes that fail this step, and those of them that shielding held but whose measure passed
+        ``SHIELD_MARGIN`` times the threshold (docs/method.md §18.7; empty without shielding).
+
+        A node fails when ``vals > tau``; with ``shielding_radius > 0`` a :meth:`shielded` node only when
+        ``vals > SHIELD_MARGIN * tau``. The second set's nodes are cut without front pins.
+        """
+        failing = np.flatnonzero(vals > tau)
+        if self.params.shielding_radius <= 0 or not failing.size:
+            return failing, set()
+        held = self.shielded(state, failing)
+        past = held & (vals[failing] > SHIELD_MARGIN * np.broadcast_to(tau, vals.shape)[failing])
+        return failing[~held | past], set(failing[past].tolist())
 
     def shielded(self, state: State, nodes: np.ndarray) -> np.ndarray:
         """Which ``nodes`` may not fail this step (``shielding_radius > 0``, docs/method.md §18.7): a node on
