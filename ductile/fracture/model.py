@@ -247,16 +247,19 @@ class FractureModel:
         return self._averaging[1]
 
     def _update_averaging(self, state: State, key: tuple[int, int, int], changed: set[int]) -> None:
-        """After this step's events: recompute only the operator rows near ``changed`` nodes (none: no split)."""
+        """After this step's events: recompute only the operator rows near ``changed`` nodes.
+
+        ``key`` is the mesh's before the events. A split always adds a node, so a mesh of the same size is
+        the same mesh (the events split nothing), and every row stays as it was.
+        """
         if self._averaging is None or self._averaging[0] != key:
             return  # no operator of the mesh before the events: the next detection builds one
-        if not changed:  # events that split nothing leave the mesh, hence every row, as it was
-            self._averaging = ((state.n_nodes, state.n_elements, len(self.events)), self._averaging[1])
-            return
-        W, k = update_rows(self._averaging[1], state.rest, state.tets, state.vol, self.averaging_radius,
-                           np.fromiter(changed, dtype=np.int64, count=len(changed)))
+        W = self._averaging[1]
+        if (state.n_nodes, state.n_elements) != key[:2]:
+            W, k = update_rows(W, state.rest, state.tets, state.vol, self.averaging_radius,
+                               np.fromiter(changed, dtype=np.int64, count=len(changed)))
+            self.averaging_rows += k
         self._averaging = ((state.n_nodes, state.n_elements, len(self.events)), W)
-        self.averaging_rows += k
 
     def thresholds(self, state: State, normals: np.ndarray) -> float | np.ndarray:
         """The fracture threshold per node [N] for the largest separation eigenvalue.
@@ -369,7 +372,7 @@ class FractureModel:
                 touched.update(int(u) for v, cs in sep for u in (v, *cs))
             self._pad_fields(state)
         if self.averaging_radius > 0:
-            self._update_averaging(state, mesh_key, touched if n_events else set())
+            self._update_averaging(state, mesh_key, touched)
         if self.cohesive is not None and n_events:
             self.rebuild_cohesive(state)
         return out

@@ -175,6 +175,15 @@ def _face_angles(points: np.ndarray, tri: np.ndarray, axis: np.ndarray) -> list[
     return [[float(x), float(y) / 4] for x, y in zip(ang, a)]  # area / 2 per face, halved for the two sides
 
 
+#: line style of each kind of run in the validation figures
+_LINESTYLE = {"averaged": "-", "local": "-.", "cohesive": "--"}
+
+
+def _kind(r: dict[str, Any], local: dict[str, Any] | None, cohesive: dict[str, Any] | None) -> str:
+    """Which kind of run ``r`` is in a figure: the local-criterion run, the cohesive one, or the averaged series."""
+    return "local" if r is local else "cohesive" if r is cohesive else "averaged"
+
+
 def torsion_figure(series: list[dict[str, Any]], local: dict[str, Any], cohesive: dict[str, Any] | None = None):
     """Torque-twist curves with the onsets, the crack unrolled on the surface, and the crack-face angles.
 
@@ -191,9 +200,8 @@ def torsion_figure(series: list[dict[str, Any]], local: dict[str, Any], cohesive
     extra = [local] + ([cohesive] if cohesive else [])
     for r in series + extra:
         hh = np.asarray(r["history"])
-        kind = "local" if r is local else "cohesive" if r is cohesive else "averaged"
-        lab = f"h/R = {r['h'] / 0.05:.2f}, {kind}"
-        (ln,) = ax.plot(hh[:, 0], hh[:, 1], lw=1.2, ls={"local": "-.", "cohesive": "--"}.get(kind, "-"), label=lab)
+        kind = _kind(r, local, cohesive)
+        (ln,) = ax.plot(hh[:, 0], hh[:, 1], lw=1.2, ls=_LINESTYLE[kind], label=f"h/R = {r['h'] / 0.05:.2f}, {kind}")
         ax.plot(r["onset"]["theta"], r["onset"]["torque"], "o", color=ln.get_color())
     ax.set(xlabel="twist of the top [rad]", ylabel="torque on the top [N m]", title="onset (dots): first split")
     ax.legend(fontsize=7)
@@ -212,7 +220,7 @@ def torsion_figure(series: list[dict[str, Any]], local: dict[str, Any], cohesive
     ax = axs[2]
     for r in [ref] + extra:
         fa = np.asarray(r["face_angles_deg"]).reshape(-1, 2)
-        kind = "local" if r is local else "cohesive" if r is cohesive else "averaged"
+        kind = _kind(r, local, cohesive)
         ax.hist(fa[:, 0], bins=np.arange(0, 91, 5), weights=fa[:, 1] / max(fa[:, 1].sum(), 1e-300), alpha=0.5,
                 label=f"{kind}: mean {r['crack']['angle_deg']:.1f} deg")
     ax.axvline(45.0, color="k", ls="--", lw=1)
@@ -351,9 +359,8 @@ def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any] | None,
     ax.axhspan(0.9 * pf, 1.1 * pf, color="0.9", zorder=0, label="target +- 10 %")
     for r in series + extra:
         hh = np.asarray(r["history"])
-        kind = "local" if r is local else "cohesive" if r is cohesive else "averaged"
-        (ln,) = ax.plot(1e3 * hh[:, 0], hh[:, 1], ls={"local": "-.", "cohesive": "--"}.get(kind, "-"), lw=1.2,
-                        label=f"D/h = {0.1 / r['h']:.1f}, {kind}")
+        kind = _kind(r, local, cohesive)
+        (ln,) = ax.plot(1e3 * hh[:, 0], hh[:, 1], ls=_LINESTYLE[kind], lw=1.2, label=f"D/h = {0.1 / r['h']:.1f}, {kind}")
         if r["onset"]:
             ax.plot(1e3 * 2 * 0.025 * r["onset"]["t"], r["onset"]["load"], "o", color=ln.get_color())
     lo = min(1e3 * np.asarray(r["history"])[-1, 0] for r in series) * 0.8
@@ -362,7 +369,7 @@ def brazilian_figure(series: list[dict[str, Any]], local: dict[str, Any] | None,
     ax.legend(fontsize=7)
     _disc_panel(axs[1], series[-1], "averaged")
     for ax, r in zip(axs[2:], extra):
-        _disc_panel(ax, r, "local" if r is local else "cohesive")
+        _disc_panel(ax, r, _kind(r, local, cohesive))
     fig.tight_layout()
     return fig
 
