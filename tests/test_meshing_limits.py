@@ -105,3 +105,30 @@ def test_ctrl_c_stops_meshing_within_seconds():
     elapsed = time.monotonic() - t0
     assert out.strip() == "interrupted" and p.returncode == 130, (out, err)
     assert elapsed < 10, (elapsed, err)  # the whole meshing takes far longer (over 60 s on this machine)
+
+
+CHILD_EXIT = """
+import atexit, sys
+from ductile import meshing
+atexit.register(lambda: print("finalized", flush=True))
+print("meshing", flush=True)
+try:
+    meshing.box((1.0, 1.0, 1.0), 0.03)
+except KeyboardInterrupt:
+    print("interrupted", flush=True)
+    sys.exit(0)
+"""
+
+
+def test_exit_while_gmsh_still_meshes_skips_finalizing():
+    # Contract (docs/scenes.md): a process that exits while the interrupted gmsh thread still meshes ends
+    # at once with status 130 and runs no exit handlers, since the C library's exit handlers under a
+    # running gmsh could crash it (SIGSEGV in 3 of 25 such exits before). The child's own handler, its
+    # sys.exit(0) and the meshing (over 60 s) would all show if the exit were the ordinary one.
+    p = subprocess.Popen([sys.executable, "-c", CHILD_EXIT], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert p.stdout is not None and p.stdout.readline().strip() == "meshing"
+    time.sleep(3.0)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=900)
+    assert out.strip() == "interrupted" and p.returncode == 130, (out, err, p.returncode)
