@@ -229,3 +229,38 @@ def test_shielding_holds_a_node_only_up_to_its_margin(saved):
     failing, beyond = m.failing_nodes(s, vals, tau)
     assert set(failing.tolist()) == {int(g[k]) for g in (flank, near) for k in (0, 1)} | {int(front[1]), int(far[1])}
     assert beyond == set()
+
+
+def test_cohesive_bonds_join_the_elements_on_either_side_of_a_face_pair(saved):
+    # docs/method.md §18.8, against expectations that do not use the bond table: (1) each bond joins two
+    # elements whose closures both contain the bonded point's rest position (it lies on a face of each; a
+    # barycentric coordinate below -1e-9 would put it outside, far beyond rounding of coordinates ~0.1 m);
+    # (2) with every point bonded the cracked bar is one piece again, as it was before it cracked; (3) with
+    # every point separated the count is the cut mesh's own.
+    from ductile.fracture.cohesive import GAUSS
+    from ductile.fracture.fragments import fragments
+
+    _, sim, _ = saved
+    m, s, ifc = sim.model, sim.state, sim.cohesive
+    kappa, dc = ifc.kappa.copy(), ifc.law.delta_c
+    assert np.any(kappa < dc), "the saved bar should have bonded cohesive points"
+    assert fragments(s)["count"] >= 2, "the saved bar should be cut in two, or (2) below could not fail"
+    bonds = m.cohesive_bonds(s)
+    p = np.flatnonzero((ifc.twin >= 0) & (kappa < dc))
+    assert bonds.shape == (len(p), 2)
+    pts = np.einsum("jk,fkd->fjd", GAUSS, s.rest[ifc.faces]).reshape(-1, 3)[p]
+    for side in (0, 1):
+        corners = s.rest[s.tets[bonds[:, side]]]  # (k, 4, 3)
+        lhs = np.transpose(corners[:, 1:] - corners[:, :1], (0, 2, 1))
+        lam = np.linalg.solve(lhs, (pts - corners[:, 0])[..., None])[..., 0]
+        bary = np.concatenate([1 - lam.sum(axis=1, keepdims=True), lam], axis=1)
+        assert bary.min() > -1e-9, (side, bary.min())
+    assert np.all(bonds[:, 0] != bonds[:, 1])
+    try:
+        ifc.kappa = np.zeros_like(kappa)
+        assert fragments(s, bonds=m.cohesive_bonds(s))["count"] == 1
+        ifc.kappa = np.full_like(kappa, dc)
+        assert len(m.cohesive_bonds(s)) == 0
+        assert fragments(s, bonds=m.cohesive_bonds(s))["count"] == fragments(s)["count"]
+    finally:
+        ifc.kappa = kappa

@@ -70,8 +70,16 @@ def separate_fragments(state: State, topo: Topology, nodes: list[int] | np.ndarr
     return out
 
 
-def fragments(state: State) -> dict[str, np.ndarray]:
-    """Connected components over shared faces and their integral properties.
+def fragments(state: State, bonds: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Connected components over shared faces (and ``bonds``) and their integral properties.
+
+    Parameters
+    ----------
+    state : State
+    bonds : (k, 2) int array, optional
+        Further pairs of elements that hold together: with cohesive crack faces, the elements on
+        the two sides of a face pair that still carries traction
+        (:meth:`~ductile.fracture.model.FractureModel.cohesive_bonds`, docs/method.md §18.8).
 
     Returns
     -------
@@ -86,7 +94,11 @@ def fragments(state: State) -> dict[str, np.ndarray]:
     m = len(tets)
     adj = face_adjacency(tets)
     e, k = np.nonzero(adj >= 0)
-    g = coo_matrix((np.ones(len(e)), (e, adj[e, k])), shape=(m, m))
+    a, b = e, adj[e, k]
+    if bonds is not None and len(bonds):
+        bonds = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
+        a, b = np.concatenate([a, bonds[:, 0]]), np.concatenate([b, bonds[:, 1]])
+    g = coo_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
     count, labels = connected_components(g, directed=False)
     vol = np.asarray(state.vol, dtype=np.float64)
     mass_e = state.density * vol

@@ -39,7 +39,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..errors import InputError
+from ..errors import InputError, TopologyError
 from .. import element as el
 from ..material import Material
 from ..mesh import boundary_faces, boundary_faces_and_elements
@@ -420,6 +420,21 @@ class FractureModel:
         f = self.cohesive.faces
         near = f[(f == node).any(axis=1)]
         return sorted(set(near.ravel().tolist()) - {int(node)})
+
+    def cohesive_bonds(self, state: State) -> np.ndarray:
+        """Pairs ``(k, 2)`` of elements that a crack face pair still holds together (docs/method.md §18.8):
+        the elements of a cohesive point and of the face its twin point lies on, for every paired
+        point short of full separation (``kappa < delta_c``: it still carries traction). Empty without
+        cohesive faces."""
+        if self.cohesive is None or not self.cohesive.n_points:
+            return np.zeros((0, 2), dtype=np.int64)
+        ifc = self.cohesive
+        tri, owner = self.crack_face_table(state)
+        if not np.array_equal(tri, ifc.faces):
+            raise TopologyError(f"step {state.step}: the cohesive faces ({len(ifc.faces)}) are not the mesh's "
+                               f"crack faces ({len(tri)}); they are rebuilt after every step with events")
+        p = np.flatnonzero((ifc.twin >= 0) & (ifc.kappa < ifc.law.delta_c))
+        return np.stack([owner[p // 3], owner[ifc.twin[p]]], axis=1)
 
     def rebuild_cohesive(self, state: State) -> None:
         """Put the cohesive points on the current crack faces, carrying their history (docs/method.md §18.3)."""

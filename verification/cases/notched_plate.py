@@ -80,7 +80,10 @@ def _figure(rows: list[dict], lefm: dict, lefm_clamped: dict):
               Check("large_fragments_off_by", 0.0,
                     "the mode-I target: exactly 2 fragments above 1 % of the volume on every mesh (max over "
                     "meshes of |count - 2|)"),
-              Check("fragments_max", 3.0, "the mode-I target: at most 3 fragments in all on every mesh"),
+              Check("fragments_max", 3.0, "the mode-I target: at most 3 fragments in all on every mesh. With "
+                    "cohesive faces a fragment is a piece that neither uncracked material nor a face pair still "
+                    "carrying traction joins to another (docs/method.md §18.8: a chip on faces that have barely "
+                    "opened is not loose); the cut mesh's counts are in the details (fragments_cut)"),
               Check("cohesive_dissipation_rel_err", 0.05,
                     "the mode-I target: cohesive dissipation per unit crack area equal to G_c within 5 % "
                     "(worst mesh; faces not fully open at the end dissipate less); NaN without cohesive faces"),
@@ -119,5 +122,6 @@ def notched_plate_convergence(ctx: Context) -> Outcome:
                "lefm_clamped": lefm_clamped, "clamped_compliance": fc,
                "peak_over_lefm_plane_stress": (peaks / lefm["plane_stress"]["peak_force"]).tolist(),
                "peak_over_lefm_clamped_plane_stress": (peaks / lefm_clamped["plane_stress"]["peak_force"]).tolist(),
+               "fragments_cut": [r["fragments_cut"] for r in rows],
                "levels": rows}
     return Outcome(measured=measured, details=details, figure=_figure(rows, lefm, lefm_clamped))

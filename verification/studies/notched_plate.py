@@ -21,15 +21,17 @@ uniform element sizes ``h`` (:data:`LEVELS`, 18 to 7 mm). Measured per run
   inserted area beside it) over the ligament ``(W - a) B = 2e-3 m^2``; the area-weighted mean angle
   between the crack normals and the load axis x and the fraction of the crack
   area within 15 degrees of mode I;
-* fragments: all, and those above 1 % of the volume;
+* fragments: all, and those above 1 % of the volume; with cohesive faces the pieces that neither
+  uncracked material nor a face pair still carrying traction joins (docs/method.md §18.8), and the
+  pieces of the cut mesh alone beside them (``fragments_cut``);
 * the energy ledger's terms at the end (dissipation, balance; with the
   cohesive model the cohesive dissipation per unit crack area);
 * cost: steps, wall time, mean time per step, the load average of the machine.
 
 A run stops at the scene's duration or :data:`STOP_AFTER` seconds after the
 two grips first hold different fragments (:data:`STOP_AFTER_COHESIVE` with
-cohesive faces, which carry load across a topologically separated crack until
-they open fully); the grip force itself never settles, since each released
+cohesive faces, counted from the step no face pair carries traction between
+the grips' pieces any more); the grip force itself never settles, since each released
 half rings with the elastic energy it held.
 
 ``cohesive=True`` switches on the cohesive crack faces of the fracture-energy
@@ -83,8 +85,9 @@ MODE_I_ANGLE = 15.0
 #: a run ends this long [s] after the grips first hold different fragments (about one axial period of
 #: the plate, 6.8 ms: the halves' release waves have crossed them, late chips are counted) ...
 STOP_AFTER = 0.007
-#: ... or, with cohesive faces (which carry load after the topological separation until they open
-#: fully, 2 G_c / sigma_f = 2 mm), this long [s]: at the grips' 0.08 m/s, 1.6 mm more grip opening
+#: ... or, with cohesive faces, this long [s] after no face pair carries traction between the grips'
+#: pieces any more: at the grips' 0.08 m/s, 1.6 mm more grip opening (the critical opening 2 G_c / sigma_f
+#: is 2 mm), for the faces off that path to open and late chips to come off
 STOP_AFTER_COHESIVE = 0.02
 #: the ledger's grip force is checked against the internal forces once, at this time [s] (after the ramp)
 CHECK_TIME = 0.015
@@ -274,10 +277,17 @@ def build(h: float, criterion: str = "stress", cohesive: bool = False, fracture_
     return build_simulation(sc, mesh=mesh, fracture=fr, **extra)
 
 
-def _separated(sim) -> bool:
-    """Whether the two grips hold different fragments (no face-connected path of elements between them)."""
+def _fragments(sim) -> dict[str, Any]:
+    """The pieces of the plate: elements joined by shared faces and, with cohesive faces, by the face
+    pairs that still carry traction (``FractureModel.cohesive_bonds``, docs/method.md §18.8)."""
+    return fragments(sim.state, bonds=sim.model.cohesive_bonds(sim.state))
+
+
+def _separated(sim, bonded: bool = True) -> bool:
+    """Whether the two grips hold different fragments: no path of elements between them through shared
+    faces or (``bonded``, with cohesive faces) through face pairs that still carry traction."""
     s = sim.state
-    fid = fragments(s)["id"]
+    fid = (_fragments(sim) if bonded else fragments(s))["id"]
     left = np.isin(s.tets, np.flatnonzero(s.mask("xmin"))).any(axis=1)
     right = np.isin(s.tets, np.flatnonzero(s.mask("xmax"))).any(axis=1)
     return not np.intersect1d(fid[left], fid[right]).size
@@ -291,15 +301,18 @@ def _advance(sim, hook: _GripForce, stop_after: float, after_first_crack: float 
     Returns the error (or ''), the relative difference of the ledger's grip force from the internal
     forces on the right grip (once, after the ramp) and the time the grips separated (NaN: never).
     """
-    check, t_sep, n_events = math.nan, math.nan, 0
+    check, t_sep, n_events, cut = math.nan, math.nan, 0, False
     try:
         while sim.state.t < sim.duration * (1 - 1e-12):
             sim.step(CHUNK)
             if math.isnan(check) and sim.state.t > CHECK_TIME:
                 check = abs(_internal_grip_force(sim) / hook.rows[-1][2] - 1.0)
-            if math.isnan(t_sep) and len(sim.model.events) > n_events:
+            # the mesh is cut only in steps with events; a cohesive face pair lets go without one, so once
+            # the mesh is cut between the grips their separation is looked for every chunk
+            if math.isnan(t_sep) and (len(sim.model.events) > n_events or cut):
                 n_events = len(sim.model.events)
-                t_sep = sim.state.t if _separated(sim) else math.nan
+                cut = cut or _separated(sim, bonded=False)
+                t_sep = sim.state.t if cut and (sim.cohesive is None or _separated(sim)) else math.nan
             if sim.state.t - t_sep >= stop_after:
                 break
             if after_first_crack is not None and hook.first and sim.state.t - hook.first["t"] >= after_first_crack:
@@ -333,8 +346,8 @@ def _measure(sim, hook: _GripForce) -> dict[str, Any]:
     crack = {"faces": int(len(tri) // 2), "area": float(area.sum() / 2),
              "angle_deg": float((ang * area).sum() / area.sum()) if area.sum() > 0 else math.nan}
     lig = (PLATE["W"] - PLATE["a"]) * PLATE["B"]
-    fr = fragments(s)
-    vol = fr["volume"] / fr["volume"].sum()
+    fr, cut = _fragments(sim), fragments(s)
+    vol, vol_cut = fr["volume"] / fr["volume"].sum(), cut["volume"] / cut["volume"].sum()
     energy = sim.energy()
     dissipation = sum(v for k, v in energy.items() if k.endswith("dissipation"))
     coh = energy.get("cohesive_dissipation", math.nan)
@@ -348,6 +361,7 @@ def _measure(sim, hook: _GripForce) -> dict[str, Any]:
             "plane_angle_deg": plane["angle_deg"], "plane_rms_m": plane["rms_m"],
             "within_15_deg": float(area[ang <= MODE_I_ANGLE].sum() / area.sum()) if len(area) else math.nan,
             "fragments": int(fr["count"]), "fragments_over_1pct": int(np.sum(vol > 0.01)),
+            "fragments_cut": int(cut["count"]), "fragments_cut_over_1pct": int(np.sum(vol_cut > 0.01)),
             "energy": {k2: float(v) for k2, v in energy.items() if k2 not in ("step", "t")},
             "dissipation": float(dissipation),
             "balance_over_dissipation": abs(float(energy["balance"])) / dissipation if dissipation > 0 else math.nan,
