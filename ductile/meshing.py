@@ -106,6 +106,12 @@ def _session(h: float | None) -> Iterator[Any]:
 
     if h is not None and not (np.isfinite(h) and h > 0):
         raise MeshError(f"element size h must be a positive number, got {h}")
+    if any(not done.is_set() for done in _left):
+        raise MeshError("gmsh is still meshing the mesh a Ctrl-C interrupted, in the background (gmsh meshes "
+                        "one model at a time and cannot be stopped): wait until it ends, or start a new process")
+    if _left:  # that thread has ended since: its session can be finalized now
+        _left.clear()
+        gmsh.finalize()
     # not interruptible: gmsh would otherwise set SIGINT to the default action (kill the
     # process) for good, so Ctrl-C could never reach the run's own interrupt handling
     gmsh.initialize(readConfigFiles=False, interruptible=False)
@@ -134,9 +140,7 @@ def _session(h: float | None) -> Iterator[Any]:
                 raise MeshError(f"gmsh: {e}") from None
             raise
     finally:
-        if _busy[0]:  # interrupted while gmsh meshes in its thread: finalizing now could crash it
-            _busy[0] = False
-        else:
+        if not _left:  # else interrupted while gmsh meshes in its thread: finalizing now could crash it
             gmsh.finalize()
 
 
@@ -144,8 +148,9 @@ def _generate(gmsh) -> None:
     """``gmsh.model.mesh.generate(3)`` in a worker thread, so that Ctrl-C reaches Python while gmsh meshes.
 
     The main thread waits in short joins, where a KeyboardInterrupt is raised at once; gmsh then
-    goes on in the (daemon) thread until it ends or the process exits, and this session is not
-    finalized (``_session`` skips it), since gmsh is busy.
+    goes on in the (daemon) thread until it ends or the process exits. Its session is not finalized
+    while it runs (``_session`` skips it, and refuses to open another), and a process that exits
+    before it ends leaves through :func:`_exit_while_meshing`.
     """
     import threading
 
@@ -161,23 +166,25 @@ def _generate(gmsh) -> None:
             done.set()
 
     t = threading.Thread(target=work, name="gmsh-generate", daemon=True)
-    t.start()
     try:
-        while t.is_alive():
+        t.start()
+        while not done.is_set():
             t.join(0.05)
     except KeyboardInterrupt:
-        _busy[0] = True
-        if not _meshing:
+        global _exit_registered
+        if not _exit_registered:
             atexit.register(_exit_while_meshing)
-        _meshing.append(done)
+            _exit_registered = True
+        _left.append(done)
         raise
     if failure:
         raise failure[0]
 
 
-_busy = [False]
-#: the end-of-meshing events of the gmsh threads a Ctrl-C left meshing
-_meshing: list[Any] = []
+#: the end-of-meshing event of the gmsh thread a Ctrl-C left meshing (at most one: no session opens
+#: while it runs), until the next session finalizes it
+_left: list[Any] = []
+_exit_registered = False
 
 
 def _exit_while_meshing() -> None:
@@ -187,20 +194,22 @@ def _exit_while_meshing() -> None:
     under the running thread; that crashed the process with SIGSEGV in 3 of 25 exits (an interrupted
     1 m box at h = 0.03, both cores loaded), and in none of 60 with this handler. So standard
     output, standard error and logging are flushed, and the process ends with
-    ``os._exit(130)``, the status of an interrupted command, whatever status it was leaving with; the
-    exit handlers registered before the interruption do not run. Once every such thread has ended,
-    the exit is the ordinary one.
+    ``os._exit(130)``, the status of an interrupted command, whatever status it was leaving with;
+    the other exit handlers do not run and other open files are not flushed. Once the thread has
+    ended, the exit is the ordinary one.
     """
-    if all(done.is_set() for done in _meshing):
+    if all(done.is_set() for done in _left):
         return
     import logging
     import sys
 
-    logging.shutdown()
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):
-            stream.flush()
-    os._exit(130)
+    try:
+        logging.shutdown()
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+    finally:
+        os._exit(130)
 
 
 def _extract(gmsh, output: str | os.PathLike | None) -> TetMesh:

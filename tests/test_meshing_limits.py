@@ -116,7 +116,11 @@ try:
     meshing.box((1.0, 1.0, 1.0), 0.03)
 except KeyboardInterrupt:
     print("interrupted", flush=True)
-    sys.exit(0)
+try:
+    meshing.box((0.1, 0.1, 0.1), 0.05)  # a second gmsh model while the first still meshes: refused
+except meshing.MeshError as e:
+    print("refused" if "still meshing" in str(e) else f"other error: {e}", flush=True)
+sys.exit(0)
 """
 
 
@@ -124,11 +128,12 @@ def test_exit_while_gmsh_still_meshes_skips_finalizing():
     # Contract (docs/scenes.md): a process that exits while the interrupted gmsh thread still meshes ends
     # at once with status 130 and runs no exit handlers, since the C library's exit handlers under a
     # running gmsh could crash it (SIGSEGV in 3 of 25 such exits before). The child's own handler, its
-    # sys.exit(0) and the meshing (over 60 s) would all show if the exit were the ordinary one.
+    # sys.exit(0) and the meshing (over 60 s) would all show if the exit were the ordinary one. Before it
+    # the child asks for another mesh, which must be refused while gmsh still meshes the first.
     p = subprocess.Popen([sys.executable, "-c", CHILD_EXIT], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert p.stdout is not None and p.stdout.readline().strip() == "meshing"
     time.sleep(3.0)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=900)
-    assert out.strip() == "interrupted" and p.returncode == 130, (out, err, p.returncode)
+    assert out.split() == ["interrupted", "refused"] and p.returncode == 130, (out, err, p.returncode)
