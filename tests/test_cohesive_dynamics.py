@@ -235,8 +235,10 @@ def test_cohesive_bonds_join_the_elements_on_either_side_of_a_face_pair(saved):
     # docs/method.md §18.8, against expectations that do not use the bond table: (1) each bond joins two
     # elements whose closures both contain the bonded point's rest position (it lies on a face of each; a
     # barycentric coordinate below -1e-9 would put it outside, far beyond rounding of coordinates ~0.1 m);
-    # (2) with every point bonded the cracked bar is one piece again, as it was before it cracked; (3) with
-    # every point separated the count is the cut mesh's own.
+    # (2) with every point bonded the cracked bar is one piece again, as it was before it cracked; (3) a point at
+    # exactly delta_c carries no traction (the law's end), so with every point there nothing bonds; (4) faces
+    # that are not the mesh's crack faces are refused, naming the step.
+    from ductile.errors import TopologyError
     from ductile.fracture.cohesive import GAUSS
     from ductile.fracture.fragments import fragments
 
@@ -261,6 +263,12 @@ def test_cohesive_bonds_join_the_elements_on_either_side_of_a_face_pair(saved):
         assert fragments(s, bonds=m.cohesive_bonds(s))["count"] == 1
         ifc.kappa = np.full_like(kappa, dc)
         assert len(m.cohesive_bonds(s)) == 0
-        assert fragments(s, bonds=m.cohesive_bonds(s))["count"] == fragments(s)["count"]
     finally:
         ifc.kappa = kappa
+    faces = ifc.faces
+    try:
+        ifc.faces = faces[1:]
+        with pytest.raises(TopologyError, match=f"step {s.step}: the cohesive faces"):
+            m.cohesive_bonds(s)
+    finally:
+        ifc.faces = faces

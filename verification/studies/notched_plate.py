@@ -59,6 +59,7 @@ from typing import Any
 import numpy as np
 
 from ductile import element as el
+from ductile.errors import TopologyError
 from ductile.fracture.fragments import fragments
 from ductile.meshing import from_geo
 from ductile.scene import build_simulation, load_scene
@@ -294,14 +295,15 @@ def _separated(sim, bonded: bool = True) -> bool:
 
 
 def _advance(sim, hook: _GripForce, stop_after: float, after_first_crack: float | None = None
-             ) -> tuple[str, float, float]:
+             ) -> tuple[str, float, float, float]:
     """Step until the scene's duration, ``stop_after`` past the separation of the grips or
     ``after_first_crack`` past the first split (when given).
 
     Returns the error (or ''), the relative difference of the ledger's grip force from the internal
-    forces on the right grip (once, after the ramp) and the time the grips separated (NaN: never).
+    forces on the right grip (once, after the ramp), the time the grips separated and the time the
+    mesh was first cut between them (NaN: never; the same time without cohesive faces).
     """
-    check, t_sep, n_events, cut = math.nan, math.nan, 0, False
+    check, t_sep, t_cut, n_events = math.nan, math.nan, math.nan, 0
     try:
         while sim.state.t < sim.duration * (1 - 1e-12):
             sim.step(CHUNK)
@@ -309,17 +311,19 @@ def _advance(sim, hook: _GripForce, stop_after: float, after_first_crack: float 
                 check = abs(_internal_grip_force(sim) / hook.rows[-1][2] - 1.0)
             # the mesh is cut only in steps with events; a cohesive face pair lets go without one, so once
             # the mesh is cut between the grips their separation is looked for every chunk
+            cut = not math.isnan(t_cut)
             if math.isnan(t_sep) and (len(sim.model.events) > n_events or cut):
                 n_events = len(sim.model.events)
-                cut = cut or _separated(sim, bonded=False)
+                if not cut and _separated(sim, bonded=False):
+                    t_cut, cut = sim.state.t, True
                 t_sep = sim.state.t if cut and (sim.cohesive is None or _separated(sim)) else math.nan
             if sim.state.t - t_sep >= stop_after:
                 break
             if after_first_crack is not None and hook.first and sim.state.t - hook.first["t"] >= after_first_crack:
                 break
     except Exception as e:  # reported: the run's row carries the message, the case fails on "completed"
-        return f"{type(e).__name__}: {e}", check, t_sep
-    return "", check, t_sep
+        return f"{type(e).__name__}: {e}", check, t_sep, t_cut
+    return "", check, t_sep, t_cut
 
 
 def _open_faces(sim) -> tuple[np.ndarray, np.ndarray]:
@@ -346,7 +350,11 @@ def _measure(sim, hook: _GripForce) -> dict[str, Any]:
     crack = {"faces": int(len(tri) // 2), "area": float(area.sum() / 2),
              "angle_deg": float((ang * area).sum() / area.sum()) if area.sum() > 0 else math.nan}
     lig = (PLATE["W"] - PLATE["a"]) * PLATE["B"]
-    fr, cut = _fragments(sim), fragments(s)
+    cut = fragments(s)
+    try:
+        fr = _fragments(sim)
+    except TopologyError:  # a run stopped by an error between a mesh change and the faces' rebuild
+        fr = cut
     vol, vol_cut = fr["volume"] / fr["volume"].sum(), cut["volume"] / cut["volume"].sum()
     energy = sim.energy()
     dissipation = sum(v for k, v in energy.items() if k.endswith("dissipation"))
@@ -385,11 +393,13 @@ def run_level(h: float, criterion: str = "stress", cohesive: bool = False, fract
     sim.hooks.append(hook)
     n0, dt0 = int(sim.state.n_elements), float(sim.dt)
     t0, load0 = time.perf_counter(), os.getloadavg()[0]
-    error, check, t_sep = _advance(sim, hook, STOP_AFTER_COHESIVE if cohesive else STOP_AFTER, after_first_crack)
+    error, check, t_sep, t_cut = _advance(sim, hook, STOP_AFTER_COHESIVE if cohesive else STOP_AFTER,
+                                          after_first_crack)
     wall = time.perf_counter() - t0
     row: dict[str, Any] = {"h": h, "criterion": criterion, "cohesive": cohesive, "elements": n0, "dt0": dt0,
                            "first_crack_force": hook.first.get("force", math.nan), "first_crack": hook.first,
                            **_measure(sim, hook), "ledger_vs_internal_rel": check, "t_separated": t_sep,
+                           "t_cut": t_cut,
                            "t_end": float(sim.state.t), "steps": int(sim.state.step), "wall_s": wall,
                            "ms_per_step": 1e3 * wall / max(1, sim.state.step),
                            "load_average": [load0, os.getloadavg()[0]], "backend": sim.backend,
