@@ -165,3 +165,36 @@ def test_ctrl_c_at_any_moment_of_the_start_is_one_line_and_leaves_nothing_or_a_r
             assert not (out / "checkpoint.npz").exists()
         else:
             assert s["status"] == "interrupted" and s["steps"] > 0 and (out / "checkpoint.npz").is_file()
+
+
+def test_ctrl_c_that_an_extension_import_turns_into_an_import_error_is_still_one_line(monkeypatch, capsys):
+    # A SIGINT inside numpy's C import of datetime came out as "ImportError: PyCapsule_Import could not import
+    # module" with the KeyboardInterrupt dropped (seen once in CI, in the test above at 0.15 s). The contract is
+    # the same as for any Ctrl-C (one line, status 130); an ImportError with no SIGINT before it is a broken
+    # install and keeps its traceback.
+    import os
+    import signal
+
+    from ductile import cli
+
+    def swallowed_interrupt():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # Python's handler runs as os.kill returns
+        except KeyboardInterrupt:  # what the extension's C code does with it
+            raise ImportError('PyCapsule_Import could not import module "datetime"') from None
+        raise AssertionError("no KeyboardInterrupt reached Python")
+
+    def broken_install():
+        raise ImportError("libfoo.so: cannot open shared object file")
+
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a console script's process
+    try:
+        monkeypatch.setattr(cli, "build_parser", swallowed_interrupt)
+        assert cli.main(["run"]) == 130
+        assert capsys.readouterr().err.strip() == "ductile: interrupted"
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+        monkeypatch.setattr(cli, "build_parser", broken_install)
+        with pytest.raises(ImportError, match="libfoo"):
+            cli.main(["run"])
+    finally:
+        signal.signal(signal.SIGINT, old)

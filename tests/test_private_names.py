@@ -24,6 +24,8 @@ EXCEPTIONS: dict[tuple[str, str], tuple[int, str]] = {
     **{(f"cli/{name}.py", "argparse._SubParsersAction"): (1, "the standard library exposes no public name for "
                                                              "the type of add_subparsers(), needed in the hint")
        for name in ("bench", "data", "mesh", "oracle", "run", "sweep", "verify")},
+    ("meshing.py", "os._exit"): (1, "the standard library's public way to end a process without its exit "
+                                    "handlers, whose underscore is historical"),
 }
 
 

@@ -16,8 +16,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
-from typing import Sequence
+import threading
+from typing import Any, Sequence
 
 from ..errors import CommandError, DuctileError
 from .. import __version__
@@ -48,11 +50,38 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ductile`` console script (Ctrl-C anywhere: one line, exit status 130)."""
+    interrupted, previous = _watch_interrupt()
     try:
         return _main(argv)
     except KeyboardInterrupt:  # while importing the commands, or a command without its own handling
         print("ductile: interrupted", file=sys.stderr)
         return 130
+    except ImportError:
+        # A Ctrl-C inside an extension module's import can come out as an ImportError: numpy's C
+        # import of datetime turns it into "PyCapsule_Import could not import module" and drops it.
+        if not interrupted:
+            raise
+        print("ductile: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _watch_interrupt() -> tuple[list[bool], Any]:
+    """Note every SIGINT (Python's own handler still raises KeyboardInterrupt): a list that is non-empty
+    once one came, and the handler to put back (None when Python's handler was not the one in place,
+    or off the main thread)."""
+    seen: list[bool] = []
+    if threading.current_thread() is not threading.main_thread() \
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        return seen, None
+
+    def note(signum: int, frame: Any) -> None:
+        seen.append(True)
+        signal.default_int_handler(signum, frame)
+
+    return seen, signal.signal(signal.SIGINT, note)
 
 
 def _main(argv: Sequence[str] | None) -> int:
