@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 from pathlib import Path
 
 import numpy as np
@@ -272,3 +273,21 @@ def test_cohesive_bonds_join_the_elements_on_either_side_of_a_face_pair(saved):
             m.cohesive_bonds(s)
     finally:
         ifc.faces = faces
+
+
+def test_summary_block_counts_the_bonded_pieces(saved, tmp_path):
+    # docs/fracture.md: summary.json's fracture section counts the cut mesh's pieces and its cohesive block the
+    # pieces no bonded face pair joins. With every point of the cut bar held back on the rising branch
+    # (kappa = 0) the bar is one piece again while its cut mesh stays two (the first test above).
+    from ductile.output.fracture_files import write_run_outputs
+
+    _, sim, _ = saved
+    ifc = sim.cohesive
+    kappa = ifc.kappa.copy()
+    try:
+        ifc.kappa = np.zeros_like(kappa)
+        block = write_run_outputs(sim.model, sim.state, tmp_path, "bar")
+    finally:
+        ifc.kappa = kappa
+    assert block["fragments"] >= 2 and block["cohesive"]["fragments"] == 1, (block["fragments"], block["cohesive"])
+    assert len(json.loads((tmp_path / "fragments.json").read_text())) == block["fragments"]

@@ -73,5 +73,7 @@ def write_run_outputs(model: "FractureModel", state: State, path: str | os.PathL
         "min_quality": float(q.min()),
         "kinetic_energy_change": float(model.kinetic_energy_change),
         "crack": crack_orientation(state.rest, model.crack_faces(state), np.array([1.0, 0.0, 0.0])),
-        **({"cohesive": model.cohesive.summary()} if model.cohesive is not None else {}),
+        **({"cohesive": {**model.cohesive.summary(),
+                         "fragments": fragments(state, bonds=model.cohesive_bonds(state))["count"]}}
+           if model.cohesive is not None else {}),
     }
