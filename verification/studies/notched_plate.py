@@ -311,12 +311,12 @@ def _advance(sim, hook: _GripForce, stop_after: float, after_first_crack: float 
                 check = abs(_internal_grip_force(sim) / hook.rows[-1][2] - 1.0)
             # the mesh is cut only in steps with events; a cohesive face pair lets go without one, so once
             # the mesh is cut between the grips their separation is looked for every chunk
-            cut = not math.isnan(t_cut)
-            if math.isnan(t_sep) and (len(sim.model.events) > n_events or cut):
+            if math.isnan(t_sep) and (len(sim.model.events) > n_events or not math.isnan(t_cut)):
                 n_events = len(sim.model.events)
-                if not cut and _separated(sim, bonded=False):
-                    t_cut, cut = sim.state.t, True
-                t_sep = sim.state.t if cut and (sim.cohesive is None or _separated(sim)) else math.nan
+                if math.isnan(t_cut) and _separated(sim, bonded=False):
+                    t_cut = sim.state.t
+                if not math.isnan(t_cut) and (sim.cohesive is None or _separated(sim)):
+                    t_sep = sim.state.t
             if sim.state.t - t_sep >= stop_after:
                 break
             if after_first_crack is not None and hook.first and sim.state.t - hook.first["t"] >= after_first_crack:
