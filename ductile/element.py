@@ -614,7 +614,13 @@ def quality(x: np.ndarray) -> np.ndarray:
     ``1 / (6 sqrt 2)`` before normalisation). Slivers and needles approach 0;
     inverted elements are negative.
     """
+    return volumes_and_quality(x)[1]
+
+
+def volumes_and_quality(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(signed_volumes(x), quality(x))`` from one determinant per element, bitwise the two functions'
+    values (``x``: (m, 4, 3) node coordinates per element)."""
     vol = signed_volumes(x)
     e = x[:, _EDGES[:, 1]] - x[:, _EDGES[:, 0]]
     lmax = np.linalg.norm(e, axis=-1).max(axis=1)
-    return vol / lmax**3 * (6.0 * np.sqrt(2.0))
+    return vol, vol / lmax**3 * (6.0 * np.sqrt(2.0))

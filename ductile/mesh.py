@@ -71,7 +71,11 @@ def degenerate(x: np.ndarray) -> np.ndarray:
         tetrahedron), or the quality is not finite: the computed volume is
         not distinguishable from zero by its own rounding error.
     """
-    q = el.quality(np.asarray(x, dtype=np.float64))
+    return degenerate_quality(el.quality(np.asarray(x, dtype=np.float64)))
+
+
+def degenerate_quality(q: np.ndarray) -> np.ndarray:
+    """:func:`degenerate` from qualities already computed by :func:`ductile.element.quality`."""
     return ~(np.abs(q) > DEGENERATE_QUALITY)
 
 

@@ -63,7 +63,7 @@ import numpy as np
 
 from .. import element as el
 from ..errors import ElementError, InputError, NonFiniteError, TopologyError
-from ..mesh import LOCAL_FACES, degenerate
+from ..mesh import LOCAL_FACES, degenerate_quality
 from ..params import FractureParams
 from ..state import State
 from .topology import Topology, face_key
@@ -385,10 +385,10 @@ def _bad_cuts(state: State, ov: _Overlay, scale: float, min_quality: float, min_
     R = _element_coords(ov, state.rest, ov.coords_r, n0, made)
     X = _element_coords(ov, state.x, ov.coords_x, n0, made) / scale
     qual = el.quality(R)
-    vol_w = el.signed_volumes(X)
+    vol_w, qual_w = el.volumes_and_quality(X)
     par = [ov.parent.get(e, e) for e in made]
     vol_w_parent = el.signed_volumes(_xw(state, state.tets[par]) / scale)
-    ok = ((qual >= min_quality) & (qual > 0) & ~degenerate(R) & ~degenerate(X)
+    ok = ((qual >= min_quality) & (qual > 0) & ~degenerate_quality(qual) & ~degenerate_quality(qual_w)
           & (np.sign(vol_w) == np.sign(vol_w_parent)) & (vol_w != 0))
     if min_size > 0 and size_ref is not None:
         with np.errstate(invalid="ignore", divide="ignore"):
