@@ -133,9 +133,13 @@ class BodySystem:
     # ---- evaluation and its checks -------------------------------------------------------------
     def evaluate(self, plastic_update: bool = False, split: bool | None = None,
                  out: dict | None = None) -> ElementState:
-        """Element evaluation at the current state (no side effects), optionally into the workspace ``out``."""
+        """Element evaluation at the current state (no side effects), optionally into the workspace ``out``.
+
+        ``split`` (tensile and compressive parts of stress and forces): by default when the fracture
+        model reads them (:attr:`ductile.fracture.model.FractureModel.needs_split_forces`).
+        """
         s = self.state
-        split = (self.model is not None) if split is None else split
+        split = (self.model is not None and self.model.needs_split_forces) if split is None else split
         eps_p = s.plastic_strain if self.plasticity else None
         return self.backend.evaluate_mesh(s.B, s.vol, s.x, s.v, s.tets, self.material, eps_p,
                                           viscosity=self.viscosity, plasticity=self.plasticity and plastic_update,

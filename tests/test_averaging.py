@@ -113,15 +113,20 @@ def test_averaging_needs_the_stress_criterion():
         FractureModel(State(committed_mesh("cube_coarse.msh"), 1000.0), MAT, {"averaging_radius": 0.1})
 
 
-@pytest.fixture(scope="module")
-def torn_bar():
-    """bar_break with the averaged stress criterion, fracture_stress 2e4 Pa, 260 steps (events from about step 225)."""
+def _torn_bar_sim():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sim = build_simulation("bar_break", fracture={"enabled": True, "criterion": "stress",
                                                       "averaging_radius": 0.06, "snap": 0.25, "min_quality": 0.1})
     sim.material = sim.material.with_(fracture_stress=2.0e4)
     sim.model.material = sim.material
+    return sim
+
+
+@pytest.fixture(scope="module")
+def torn_bar():
+    """bar_break with the averaged stress criterion, fracture_stress 2e4 Pa, 260 steps (events from about step 225)."""
+    sim = _torn_bar_sim()
     checks = []
 
     def compare(s, kind, info):
@@ -146,3 +151,26 @@ def test_local_updates_after_events_equal_a_full_rebuild(torn_bar):
     # and only a fraction of the rows was recomputed: fewer than a full build per event step
     steps_with_events = len({e["step"] for e in sim.model.events})
     assert sim.model.averaging_rows < sim.state.n_nodes * (1 + steps_with_events)
+
+
+def test_the_averaged_measure_evaluates_without_the_split_and_gives_the_same_run(torn_bar, monkeypatch):
+    # The averaged measure reads F and the stress only; the tensile/compressive split (the separation
+    # tensor's input) does not enter the forces, so leaving it out must change nothing: the run with
+    # the split forced back on is bitwise the same (positions, velocities, elements, events).
+    sim, _ = torn_bar
+    assert sim.evaluate().forces_tensile is None
+    monkeypatch.setattr(FractureModel, "needs_split_forces", property(lambda self: True))
+    ref = _torn_bar_sim()
+    ref.step(260)
+    assert ref.evaluate().forces_tensile is not None
+    assert [e for e in sim.model.events if e.get("status") == "split"], "the bar must crack for this to say anything"
+    assert ref.model.events == sim.model.events
+    for name in ("x", "v", "tets"):
+        assert np.array_equal(getattr(ref.state, name), getattr(sim.state, name)), name
+
+
+def test_the_separation_tensor_criteria_still_evaluate_the_split():
+    # the papers' detection (and the local stress criterion) builds zeta from the split forces
+    sim = build_simulation("bar_break")
+    assert sim.model is not None and sim.model.needs_split_forces
+    assert sim.evaluate().forces_tensile is not None

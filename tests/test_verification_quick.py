@@ -23,7 +23,7 @@ def test_quick_suite_passes(tmp_path):
     assert "cases passed" in out.stdout
     assert (tmp_path / "results" / "summary.md").read_text().count("| pass |") >= len(results)
     # budget: the quick suite ran in under four minutes on the 2-core CI machine before the quick
-    # validation variants, which may add 60 s (torsion 22 s, crack speed 36 s, each measured alone).
+    # validation variants, which may add 60 s (torsion 13 s, crack speed 33 s, medians of three alone).
     # Measured as CPU time of the child (the suite is single-threaded), so that other jobs sharing the
     # machine during development do not make the test flaky; on an idle machine wall time equals it.
     assert cpu < 300.0, cpu

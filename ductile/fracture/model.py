@@ -188,6 +188,17 @@ class FractureModel:
         self.cohesive: CohesiveInterface | None = CohesiveInterface(law_from(material, p)) if p.cohesive else None
         self._shield: tuple[tuple[int, int], np.ndarray, np.ndarray, Any] | None = None  # key, flank, on a face, tree
 
+    @property
+    def needs_split_forces(self) -> bool:
+        """Whether :meth:`step` reads the tensile and compressive element forces of the evaluation.
+
+        The separation tensor (the papers' detection and the local stress criterion, docs/method.md
+        §5, §16) is built from them; the averaged stress measure (``averaging_radius > 0``, §16.4)
+        reads only ``F`` and the stress, so the simulation evaluates without the split then (the
+        eigen-decomposition and two force assemblies per element it would cost).
+        """
+        return not self.averaging_radius > 0
+
     def _log(self, ev: dict[str, Any]) -> None:
         self.events.append(ev)
         for cb in self.on_event:

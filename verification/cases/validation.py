@@ -522,7 +522,7 @@ def crack_speed_figure(series: list[dict[str, Any]], cohesive: list[dict[str, An
                     "within the 8 ms run, on every mesh", op=">="),
               ], quick=True)
 def validation_crack_speed(ctx: Context) -> Outcome:
-    # quick: the coarsest mesh alone, without the cohesive runs (36 s CPU with numpy; the torsion variant 22 s)
+    # quick: the coarsest mesh alone, without the cohesive runs (33 s CPU with numpy; the torsion variant 13 s)
     series = [crack_speed_run(h) for h in (SPEED_H[:1] if ctx.quick else SPEED_H)]
     measured = {"max_speed_over_c_R": max(r["max_speed"] / r["c_R"] for r in series),
                 "crack_reached_over_ligament": min((max(x for _, x in r["tip"]) - 0.03) / 0.17 if r["tip"] else 0.0
