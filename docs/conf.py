@@ -83,7 +83,9 @@ EXAMPLES = ("convergence_energy", "report_figure", "oracle_roundtrip", "sweep_me
 
 def _gallery(app) -> None:
     """Make (or copy) each example's figure into ``docs/_gallery/<name>.png``."""
-    if app.builder.format != "html":  # the doctest builder needs no figures
+    if app.builder.format != "html":  # the doctest builder needs no figures, and reads no image:
+        # gallery.md's missing figures (a clean checkout) must not warn there
+        app.config.suppress_warnings = [*app.config.suppress_warnings, "image.not_readable"]
         return
     out = HERE / "_gallery"
     out.mkdir(exist_ok=True)
