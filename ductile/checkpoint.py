@@ -12,7 +12,9 @@ as extra arrays, everything else the next step depends on:
 * the end-of-step forces velocity Verlet reuses (``cached:*``);
 * the fracture model (``model:*``): the origin of every node, the edge-node
   and support maps of the crack-face test, the initial surface, the event
-  log, the fragment history and the detection fields, and the cohesive
+  log, the fragment history and the detection fields, the averaging
+  operator as it stands (its entry order is the average's summation
+  order, which a rebuild does not reproduce), and the cohesive
   crack faces (``cohesive:*``: faces, twins, histories). The topology is
   rebuilt from the connectivity (it is a function of it).
 

@@ -138,7 +138,7 @@ def _step_cost(sim, trial_steps: int = 5) -> float:
                 times.append(time.perf_counter() - t0)
     except (DuctileError, ValueError, FloatingPointError):
         t0 = time.perf_counter()
-        sim.evaluate(split=sim.model is not None)
+        sim.evaluate()  # with the split where the fracture model reads it, as a step does
         times.append(time.perf_counter() - t0)
     return sorted(times)[len(times) // 2]
 

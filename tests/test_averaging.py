@@ -174,3 +174,22 @@ def test_the_separation_tensor_criteria_still_evaluate_the_split():
     sim = build_simulation("bar_break")
     assert sim.model is not None and sim.model.needs_split_forces
     assert sim.evaluate().forces_tensile is not None
+
+
+def test_a_run_continued_from_a_checkpoint_after_events_is_the_uninterrupted_run(torn_bar, tmp_path):
+    # The operator's rows updated after events keep their entries in another order than a rebuild,
+    # and the order is the average's summation order: a checkpoint carries the operator itself, so
+    # continuing from step 235 (events begin near 225) reaches the 260-step state bit for bit.
+    from ductile import checkpoint
+
+    sim, _ = torn_bar
+    first = _torn_bar_sim()
+    first.step(235)
+    assert first.model.events, "the checkpoint must come after events for this to say anything"
+    checkpoint.save(first, tmp_path / "c.npz")
+    cont = _torn_bar_sim()
+    checkpoint.restore(cont, tmp_path / "c.npz")
+    cont.step(25)
+    assert cont.model.events == sim.model.events
+    for name in ("x", "v", "tets"):
+        assert np.array_equal(getattr(cont.state, name), getattr(sim.state, name)), name

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from ..errors import InputError, TopologyError
@@ -326,7 +327,7 @@ class FractureModel:
              scatter_op: Any = None) -> list[dict[str, Any]]:
         """Detect and process the fractures of one step; return the event dicts.
 
-        ``es`` must come from ``physics.evaluate(..., split=True)`` on the
+        ``es`` must come from ``physics.evaluate(..., split=self.needs_split_forces)`` on the
         current state (before any remeshing of this step); ``scatter_op`` as
         in :meth:`detect`.
         """
@@ -536,8 +537,20 @@ class FractureModel:
             "model:events": json_array(self.events),
             "model:last_separation": self.last_separation,
             "model:last_normals": self.last_normals,
+            **self._averaging_arrays(),
             **(self.cohesive.to_arrays() if self.cohesive is not None else {}),
         }
+
+    def _averaging_arrays(self) -> dict[str, np.ndarray]:
+        """The averaging operator as it is (``model:averaging_*``): rows updated after events hold their
+        entries in another order than a rebuild, and the order is the summation order of the average,
+        so a continued run needs this operator, not a new one, to stay bit for bit the uninterrupted run."""
+        if self._averaging is None:
+            return {}
+        key, W = self._averaging
+        return {"model:averaging_key": np.array(key, dtype=np.int64), "model:averaging_indptr": W.indptr,
+                "model:averaging_indices": W.indices, "model:averaging_data": W.data,
+                "model:averaging_shape": np.array(W.shape, dtype=np.int64)}
 
     def load_arrays(self, ex: Mapping[str, np.ndarray], rest: np.ndarray) -> None:
         """Take the state :meth:`to_arrays` saved (``rest``: the restored rest positions, for the cohesive
@@ -562,6 +575,11 @@ class FractureModel:
         self.events = json_value(ex["model:events"])
         self.last_separation = np.array(ex["model:last_separation"])
         self.last_normals = np.array(ex["model:last_normals"])
+        if "model:averaging_key" in ex:
+            W = sp.csr_matrix((np.array(ex["model:averaging_data"]), np.array(ex["model:averaging_indices"]),
+                               np.array(ex["model:averaging_indptr"])),
+                              shape=tuple(ex["model:averaging_shape"].tolist()))
+            self._averaging = (tuple(ex["model:averaging_key"].tolist()), W)
         if self.cohesive is not None:
             self.cohesive.load_arrays(ex, rest)
 
