@@ -226,7 +226,7 @@ class Simulation:
     # ---- forces ---------------------------------------------------------------------
     def evaluate(self, *, plastic_update: bool = False, split: bool | None = None) -> ElementState:
         """Element evaluation at the current state (no side effects); ``split`` as in
-        :meth:`ductile.system.System.evaluate` (by default when the fracture model reads it)."""
+        :meth:`ductile.system.BodySystem.evaluate` (by default when the fracture model reads it)."""
         return self.system.evaluate(plastic_update, split)
 
     def check_state(self, es: ElementState | None = None) -> None:
